@@ -17,14 +17,21 @@ from ._schema import MISSING, Fields
 __all__ = ["METHODS", "SELECTORS", "DesignSpec", "parse_designs"]
 
 _GAIN_KEYS = ("poles", "coefficients", "gains")
+#: options of every adaptive design that keep the estimates where the design is valid
+#: (projection, sigma-modification, dead zone: ``adaptrack.synthesis`` validates them)
+_ROBUST_KEYS = ("projection", "sigma", "dead_zone")
+#: keys passed to synthesis as written (TOML numbers, lists, tables); synthesis
+#: validates them and its one-line OptionsError names the key
+_PASS_THROUGH = (*_ROBUST_KEYS, "zero_dynamics_feedback", "algorithm")
 #: method -> option keys a ``[[design]]`` table may give (besides label and method)
 METHODS: dict[str, tuple[str, ...]] = {
     "exact": _GAIN_KEYS,
     "nonadaptive": (*_GAIN_KEYS, "phat"),
-    "mrac": (*_GAIN_KEYS, "Gamma", "P0", "a0", "Q", "phat0", "variant"),
-    "pole_placement": (*_GAIN_KEYS, "Gamma", "Q2", "phat0"),
-    "input_output": (*_GAIN_KEYS, "Gamma", "P0", "a0", "phat0"),
-    "augmented_error": (*_GAIN_KEYS, "Gamma", "phat0"),
+    "mrac": (*_GAIN_KEYS, "Gamma", "P0", "a0", "Q", "phat0", "variant", *_ROBUST_KEYS),
+    "pole_placement": (*_GAIN_KEYS, "Gamma", "Q2", "phat0", *_ROBUST_KEYS),
+    "input_output": (*_GAIN_KEYS, "Gamma", "P0", "a0", "phat0", "zero_dynamics_feedback",
+                     "algorithm", "Q2", *_ROBUST_KEYS),
+    "augmented_error": (*_GAIN_KEYS, "Gamma", "phat0", *_ROBUST_KEYS),
 }
 #: the adaptive methods and the option that holds their initial estimates
 _ADAPTIVE = ("mrac", "pole_placement", "input_output", "augmented_error")
@@ -127,6 +134,10 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
     a0 = f.number("a0", positive=True)
     if a0 is not MISSING:
         opts["a0"] = a0
+    for key in _PASS_THROUGH:
+        v = f.raw(key)
+        if v is not MISSING:
+            opts[key] = v
     variant = f.string("variant")
     if variant is not MISSING:
         if variant not in _VARIANTS:
