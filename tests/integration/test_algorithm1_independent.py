@@ -5,7 +5,7 @@ MATH.md's sign corrections) in plain NumPy and integrated with SciPy's
 solve_ivp. They share nothing with adaptrack's symbolic pipeline: the
 transformation, regressors and alpha/beta are typed in from (3.8.4)-(3.8.9)
 and (6.3.39)-(6.3.47), and P1 itself (not its inverse) is integrated, so a
-slip in the Pinv reformulation or in code generation would show up here.
+slip in the P1^{-1} e solve or in code generation would show up here.
 
 Tolerance: both runs use rtol = 1e-9, atol = 1e-12 on the same ODE; the
 difference of two converged solutions is then ~1e-8 relative on these

@@ -109,10 +109,10 @@ def test_ex_3_8_1_printed_controller_corrected():
     assert sp.simplify(d.control[0] - printed) == 0
     assert d.error == sp.ImmutableMatrix([e1, e2])
     assert d.guard == ph * sp.cos(x2)
-    # (3.8.10): phat' = Gamma^{-1} [sin x2, 0] P1^{-1} e
-    P = sp.Matrix(2, 2, lambda i, j: d.controller_states[1 + 2 * min(i, j) + max(i, j)])
-    law = d.gain_symbols[3] * (sp.Matrix([[sp.sin(x2), 0]]) * P * sp.Matrix([e1, e2]))[0]
-    assert sp.expand(d.controller_rhs[0] - law) == 0
+    # (3.8.10): phat' = Gamma^{-1} [sin x2, 0] P1^{-1} e, P1 the controller state (3.4.3)
+    P1 = sp.Matrix(2, 2, lambda i, j: d.controller_states[1 + 2 * min(i, j) + max(i, j)])
+    law = d.gain_symbols[3] * (sp.Matrix([[sp.sin(x2), 0]]) * P1.inv() * sp.Matrix([e1, e2]))[0]
+    assert sp.simplify(d.controller_rhs[0] - law) == 0
 
 
 def test_ex_6_3_1_control_matches_6_3_42_corrected():

@@ -128,7 +128,8 @@ def _points(design, ref, draw, rng):
         t = rng.uniform(0, 5)
         r, rdot = reference_point(ref, t, design.reference_orders)
         assert n == N
-        yield x, phat, Pinv, np.concatenate([phat, Pinv.ravel()]), r, rdot
+        # the controller state holds P1 = Pinv^{-1} (3.4.3)
+        yield x, phat, Pinv, np.concatenate([phat, np.linalg.inv(Pinv).ravel()]), r, rdot
 
 
 @pytest.mark.parametrize("variant", ["theorem_3_4_1", "theorem_3_6_1"])
@@ -184,12 +185,10 @@ def test_lyapunov_decreases_as_derived(case, variant):
             s = a0 + np.linalg.norm(D + D.T, "fro")
             Q1 = s * np.eye(N)
             M = s * np.eye(N) + D + D.T
-        # P1^{-1} state equation against (3.4.3) on P1 = Pinv^{-1}: Pinv' = -Pinv P1' Pinv
+        # the P1 state equation (3.4.3), typed in here
         P1 = np.linalg.inv(Pinv)
         P1dot = P1 @ A1.T + A1 @ P1 + Q1
-        Pinv_dot = out["cdot"][q:].reshape(N, N)
-        expected = -Pinv @ P1dot @ Pinv
-        assert close(Pinv_dot, expected, scale=np.abs(Pinv @ P1dot @ Pinv).max() + 1)
+        assert close(out["cdot"][q:].reshape(N, N), P1dot, scale=np.abs(P1dot).max() + 1)
         assert close(out["V"], e @ Pinv @ e + ptilde @ Gamma @ ptilde, scale=abs(out["V"]))
         Vdot = -w @ M @ w
         scale = (
@@ -233,7 +232,7 @@ def test_corollaries_on_a_plant_with_Yp_zero():
         x, phat = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
         Pinv = random_spd(rng, 2)
         r, rdot = reference_point(ref, rng.uniform(0, 4), (2,))
-        o1 = l341.evaluate(x, np.concatenate([phat, Pinv.ravel()]), r, rdot)
+        o1 = l341.evaluate(x, np.concatenate([phat, np.linalg.inv(Pinv).ravel()]), r, rdot)
         e = o1["e"]
         Yx = np.array([[0, 0], [np.sin(x[0]), x[1]]])
         ptilde = np.array(plant.true_values) - phat

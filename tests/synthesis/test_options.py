@@ -203,7 +203,7 @@ def test_mrac_layout_ex_6_3_1(ex631):
     P0 = np.diag([1.0, 2.0, 4.0, 5.0])
     d = mrac(ex631, poles=[-10] * 4, Gamma=Gamma, P0=P0, a0=2.0, phat0=[12, 2])
     names = [str(s) for s in d.controller_states]
-    assert names[:3] == ["p1_hat", "p2_hat", "Pinv_1_1"] and names[-1] == "Pinv_4_4"
+    assert names[:3] == ["p1_hat", "p2_hat", "P1_1_1"] and names[-1] == "P1_4_4"
     assert len(names) == 2 + 16 and d.estimate_slice == (0, 2)
     assert [str(s) for s in d.reference_symbols] == ["yd", "yd_1", "yd_2", "yd_3", "yd_4"]
     assert d.reference_orders == (4,)
@@ -220,7 +220,7 @@ def test_mrac_layout_ex_6_3_1(ex631):
     ]
     Gi = np.linalg.inv(Gamma)
     assert np.allclose(d.gain_values, [-10000, -4000, -600, -40, 2.0, *Gi.ravel()], rtol=1e-14)
-    assert np.allclose(d.controller_init, [12, 2, *np.linalg.inv(P0).ravel()], rtol=1e-14)
+    assert np.allclose(d.controller_init, [12, 2, *P0.ravel()], rtol=1e-14)  # P1(0) = P0
     allowed = {*d.states, *d.controller_states, *d.reference_symbols, *d.gain_symbols}
     assert d.control.free_symbols <= allowed
     assert d.controller_rhs.free_symbols <= allowed | set(d.inputs)  # u enters through Y_x

@@ -24,7 +24,8 @@ Closed loop, ``X = [x, c]``::
     c' = controller_rhs(t, x, c, u, r, d)      (the controller sees the applied,
                                                 saturated u, not the disturbance)
 
-Required module globals: N_X, N_C, N_U, N_R (sizes), HAS_DISTURBANCE, the
+Required module globals: N_X, N_C, N_U, N_R (sizes), EST_LO, EST_HI (the estimates
+phat in c), HAS_DISTURBANCE, the
 kernels ``reference, disturbance, plant_rhs, control, controller_rhs, error,
 lyapunov, guard, output``, the decorators ``_jit``, ``_ijit`` and ``_pjit``, and
 the composition ``_rhs_into, _control_into, _guard_at``: :data:`GENERIC` over the
@@ -148,6 +149,38 @@ _RK_P = np.array([
     [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
     [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
 ])
+# the tableau as scalars (numba folds module-level floats into the code)
+_C1 = _RK_C[1]
+_A10 = _RK_A[1, 0]
+_C2 = _RK_C[2]
+_A20 = _RK_A[2, 0]
+_A21 = _RK_A[2, 1]
+_C3 = _RK_C[3]
+_A30 = _RK_A[3, 0]
+_A31 = _RK_A[3, 1]
+_A32 = _RK_A[3, 2]
+_C4 = _RK_C[4]
+_A40 = _RK_A[4, 0]
+_A41 = _RK_A[4, 1]
+_A42 = _RK_A[4, 2]
+_A43 = _RK_A[4, 3]
+_C5 = _RK_C[5]
+_A50 = _RK_A[5, 0]
+_A51 = _RK_A[5, 1]
+_A52 = _RK_A[5, 2]
+_A53 = _RK_A[5, 3]
+_A54 = _RK_A[5, 4]
+_B0 = _RK_B[0]
+_B2 = _RK_B[2]
+_B3 = _RK_B[3]
+_B4 = _RK_B[4]
+_B5 = _RK_B[5]
+_E0 = _RK_E[0]
+_E2 = _RK_E[2]
+_E3 = _RK_E[3]
+_E4 = _RK_E[4]
+_E5 = _RK_E[5]
+_E6 = _RK_E[6]
 _SAFETY = 0.9
 _MIN_FACTOR = 0.2
 _MAX_FACTOR = 10.0
@@ -205,8 +238,14 @@ def _spacing(t):
 @_ijit
 def _events(t, y, d, state_bound, guard_min, g_prev, wk, aux):
     """Stop tests at an accepted point: (status, guard value)."""
+    # the bound watches the plant state and the estimates: controller internals such
+    # as P1 (3.4.3) grow legitimately (to 1e9 on Ex 6.3.1) without the loop diverging
     norm = 0.0
-    for i in range(y.shape[0]):
+    for i in range(N_X):
+        a = abs(y[i])
+        if a > norm:
+            norm = a
+    for i in range(N_X + EST_LO, N_X + EST_HI):
         a = abs(y[i])
         if a > norm:
             norm = a
@@ -274,25 +313,43 @@ def _rk_step(t, h, y, K, y_stage, y_new, p, d, hold, u_held, u_min, u_max, wk):
     """One Dormand-Prince step as scipy.integrate._ivp.rk.rk_step (K_0 = f(t, y) given).
 
     K is flat, stage q in K[q n:(q + 1) n] (no row views in the loop). Stage 6 is the
-    new point: y_new = y + h sum_q B_q K_q, K_6 = f(t + h, y_new). One call site of
-    the closed-loop derivative keeps the inlined code (and the compile time) small.
+    new point: y_new = y + h sum_q B_q K_q, K_6 = f(t + h, y_new). The stage sums are
+    written out with the tableau's constants (zero entries dropped, the order of the
+    terms kept: the same floating-point results as a loop over q), each one loop over
+    i that the compiler can vectorise. One call site of the closed-loop derivative
+    keeps the inlined code (and the compile time) small.
     """
     n = y.shape[0]
     for s in range(1, 7):
-        if s < 6:
+        if s == 1:
+            ts = t + _C1 * h
             for i in range(n):
-                acc = 0.0
-                for q in range(s):
-                    acc += K[q * n + i] * _RK_A[s, q]
-                y_stage[i] = y[i] + acc * h
+                y_stage[i] = y[i] + (K[i] * _A10) * h
+        elif s == 2:
+            ts = t + _C2 * h
+            for i in range(n):
+                y_stage[i] = y[i] + (K[i] * _A20 + K[1 * n + i] * _A21) * h
+        elif s == 3:
+            ts = t + _C3 * h
+            for i in range(n):
+                y_stage[i] = y[i] + (K[i] * _A30 + K[1 * n + i] * _A31 + K[2 * n + i] * _A32) * h
+        elif s == 4:
+            ts = t + _C4 * h
+            for i in range(n):
+                y_stage[i] = y[i] + (K[i] * _A40 + K[1 * n + i] * _A41 + K[2 * n + i] * _A42
+                    + K[3 * n + i] * _A43) * h
+        elif s == 5:
+            ts = t + _C5 * h
+            for i in range(n):
+                y_stage[i] = y[i] + (K[i] * _A50 + K[1 * n + i] * _A51 + K[2 * n + i] * _A52
+                    + K[3 * n + i] * _A53 + K[4 * n + i] * _A54) * h
         else:
+            ts = t + h
             for i in range(n):
-                acc = 0.0
-                for q in range(6):
-                    acc += K[q * n + i] * _RK_B[q]
-                y_stage[i] = y[i] + h * acc
+                y_stage[i] = y[i] + h * (K[i] * _B0 + K[2 * n + i] * _B2 + K[3 * n + i] * _B3
+                    + K[4 * n + i] * _B4 + K[5 * n + i] * _B5)
                 y_new[i] = y_stage[i]
-        _rhs_into(t + _RK_C[s] * h, y_stage, p, d, hold, u_held, u_min, u_max, wk, K, s * n)
+        _rhs_into(ts, y_stage, p, d, hold, u_held, u_min, u_max, wk, K, s * n)
 
 
 @_ijit
@@ -301,9 +358,8 @@ def _error_norm(K, h, y, y_new, rtol, atol):
     n = y.shape[0]
     ss = 0.0
     for i in range(n):
-        acc = 0.0
-        for q in range(7):
-            acc += K[q * n + i] * _RK_E[q]
+        acc = (K[i] * _E0 + K[2 * n + i] * _E2 + K[3 * n + i] * _E3 + K[4 * n + i] * _E4
+               + K[5 * n + i] * _E5 + K[6 * n + i] * _E6)
         ay = abs(y[i])
         ayn = abs(y_new[i])
         sc = atol[i] + (ayn if ayn > ay else ay) * rtol
@@ -322,12 +378,16 @@ def _fill(j, t_eval, t_old, h, t_new, inclusive, y, K, Q, hold, u_held, d, u_min
     n_eval = t_eval.shape[0]
     if j >= n_eval or t_eval[j] > t_new:
         return j
-    for i in range(n):
-        for m in range(4):
-            acc = 0.0
-            for q in range(7):
-                acc += K[q * n + i] * _RK_P[q, m]
-            Q[i, m] = acc
+    for m in range(4):
+        p0 = _RK_P[0, m]
+        p2 = _RK_P[2, m]
+        p3 = _RK_P[3, m]
+        p4 = _RK_P[4, m]
+        p5 = _RK_P[5, m]
+        p6 = _RK_P[6, m]
+        for i in range(n):  # row 1 of P is zero; the order of the terms is the loop's
+            Q[i, m] = (K[i] * p0 + K[2 * n + i] * p2 + K[3 * n + i] * p3 + K[4 * n + i] * p4
+                       + K[5 * n + i] * p5 + K[6 * n + i] * p6)
     while j < n_eval and (t_eval[j] < t_new or (inclusive and t_eval[j] <= t_new)):
         x1 = (t_eval[j] - t_old) / h
         x2 = x1 * x1
@@ -535,10 +595,12 @@ def integrate(t0, t_final, X0, p, d, t_eval, rtol, atol, max_step, first_step, T
 @_pjit
 def integrate_batch(t0, t_final, X0s, ps, ds, t_eval, rtol, atol, max_step, first_step, Ts,
                     u_min, u_max, state_bound, guard_min, max_steps, X_outs, U_outs, X_lasts,
-                    auxs, infos, t_stops):
+                    auxs, infos, t_stops, Rs, Ys, Es, Vs, Gs):
     """Runs i = 0..N-1 in parallel (prange), each with its own X0, p, d and steps.
 
-    infos[i] = (status, n_filled, nfev, nsteps), t_stops[i] = t_stop.
+    infos[i] = (status, n_filled, nfev, nsteps), t_stops[i] = t_stop; the signals of
+    ``evaluate`` on the points reached go to Rs[i], Ys[i], Es[i], Vs[i], Gs[i] (in the
+    threads too: a serial pass over N runs would cost a tenth of the batch).
     """
     for i in prange(X0s.shape[0]):
         status, t_stop, n_filled, nfev, nsteps = integrate(
@@ -550,6 +612,8 @@ def integrate_batch(t0, t_final, X0s, ps, ds, t_eval, rtol, atol, max_step, firs
         infos[i, 2] = nfev
         infos[i, 3] = nsteps
         t_stops[i] = t_stop
+        evaluate(t_eval[:n_filled], X_outs[i][:n_filled], ps[i], ds[i], Rs[i], Ys[i], Es[i],
+                 Vs[i], Gs[i])
 
 
 @_jit

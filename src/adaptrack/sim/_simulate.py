@@ -93,7 +93,8 @@ class SimOptions:
         Actuator saturation limits (a number for all inputs or one per input);
         None means unbounded.
     state_bound
-        A run stops with ``STATE_BOUND`` when ``max |X_i|`` exceeds it.
+        A run stops with ``STATE_BOUND`` when the largest ``|x_i|`` or ``|phat_j|``
+        (plant state and estimates; not controller internals such as P1) exceeds it.
     guard_min
         A run stops with ``SINGULAR`` when ``|guard|`` falls below it or the guard
         changes sign between two steps.
@@ -379,13 +380,19 @@ def _setup(design, plant, reference, t_final, t_eval, options, backend, cache_di
         problems.append(f"first_step {first:g} exceeds the interval [0, {tf:g}]")
     if problems:
         raise SimulationError("; ".join(problems))
-    kernels = compile_kernels(
-        design,
-        plant,
-        ref,
-        disturbance=options.disturbance,
-        backend=backend,
-        cache_dir=cache_dir,
+    # keyed by identity: comparing SymPy matrices for compile_kernels' memo costs more
+    # than a short run
+    kernels = _static(
+        "kernels",
+        (design, plant, ref, options.disturbance, backend, cache_dir),
+        lambda: compile_kernels(
+            design,
+            plant,
+            ref,
+            disturbance=options.disturbance,
+            backend=backend,
+            cache_dir=cache_dir,
+        ),
     )
     return _Setup(
         kernels=kernels,
@@ -490,20 +497,25 @@ def _trajectory(
     n_filled: int,
     nfev: int,
     nsteps: int,
+    signals: tuple[np.ndarray, ...] | None = None,
 ) -> Trajectory:
+    """The Trajectory of one run; ``signals`` = (R, Y, E, V, G) if already evaluated."""
     k = setup.kernels
     plant = setup.plant
     n = k.n_states
     nf = int(n_filled)
     t = setup.t_eval[:nf].copy()
     X = _kernel_array(X_out[:nf])
-    R = np.empty((nf, k.n_reference))
-    Y = np.empty((nf, k.n_outputs))
-    E = np.empty((nf, k.n_error))
-    V = np.empty(nf)
-    G = np.empty(nf)
-    with np.errstate(all="ignore"):
-        k.evaluate(t, X, p, d, R, Y, E, V, G)
+    if signals is None:
+        R = np.empty((nf, k.n_reference))
+        Y = np.empty((nf, k.n_outputs))
+        E = np.empty((nf, k.n_error))
+        V = np.empty(nf)
+        G = np.empty(nf)
+        with np.errstate(all="ignore"):
+            k.evaluate(t, X, p, d, R, Y, E, V, G)
+    else:
+        R, Y, E, V, G = (a[:nf] for a in signals)
     status = Status(int(status_code))
     t_stop = float(t_stop)
     if status == Status.OK and nf:
@@ -511,9 +523,9 @@ def _trajectory(
     names = _labels(design, plant)
     positions = names["positions"]
     lo, hi = design.estimate_slice
-    c = X[:, n:].copy()
+    c = X[:, n:]  # views of the run's own output block: no copies of a large batch
     settings = {
-        **options.as_dict(),
+        **_static("options", (options,), options.as_dict),
         "method": _METHOD,
         "t_final": setup.t_final,
         "n_eval": int(setup.t_eval.size),
@@ -528,14 +540,14 @@ def _trajectory(
     }
     return Trajectory(
         t=t,
-        x=X[:, :n].copy(),
+        x=X[:, :n],
         c=c,
-        u=U_out[:nf].copy(),
+        u=U_out[:nf],
         y=Y,
         y_d=R[:, positions] if len(positions) else np.empty((nf, 0)),
         r=R,
         e=E,
-        phat=c[:, lo:hi].copy(),
+        phat=c[:, lo:hi],
         V=V if k.has_lyapunov else None,
         guard=G,
         status=status,
@@ -815,8 +827,15 @@ def simulate_batch(
     if labels is not None and len(labels) != N:
         raise SimulationError(f"labels has {len(labels)} entries for {N} runs")
     nt = setup.t_eval.size
-    X_outs = np.full((N, nt, k.n_closed_loop), np.nan)
-    U_outs = np.full((N, nt, k.n_inputs), np.nan)
+    # np.empty: the kernel writes every row a run reaches (only those are read), and
+    # the pages are first touched by the worker threads, not here
+    X_outs = np.empty((N, nt, k.n_closed_loop))
+    U_outs = np.empty((N, nt, k.n_inputs))
+    Rs = np.empty((N, nt, k.n_reference))
+    Ys = np.empty((N, nt, k.n_outputs))
+    Es = np.empty((N, nt, k.n_error))
+    Vs = np.empty((N, nt))
+    Gs = np.empty((N, nt))
     X_lasts = np.empty((N, k.n_closed_loop))
     auxs = np.zeros((N, 4))
     infos = np.zeros((N, 4), dtype=np.int64)
@@ -836,6 +855,11 @@ def simulate_batch(
             auxs,
             infos,
             t_stops,
+            Rs,
+            Ys,
+            Es,
+            Vs,
+            Gs,
         )
     return [
         _trajectory(
@@ -855,6 +879,7 @@ def simulate_batch(
             infos[i, 1],
             infos[i, 2],
             infos[i, 3],
+            (Rs[i], Ys[i], Es[i], Vs[i], Gs[i]),
         )
         for i in range(N)
     ]

@@ -12,21 +12,18 @@ the adaptive law of Theorems 3.4.1/3.4.2 (signs corrected, MATH.md erratum 4):
     P1'   = P1 A1^T + A1 P1 + Q1,   P1(0) = P0 > 0                          (3.4.3)
     Q1    = (a0 + 1) I + D D^T,     D = Y_p Gamma^{-1} Y_x^T                (3.4.4), (3.4.1)
 
-State of the controller. P1 itself is not stored: the law needs P1^{-1}, and
-inverting an n x n matrix of symbols is out of the question for n = 4 (its
-adjugate has thousands of terms). Store ``Pinv = P1^{-1}`` instead, for every n
-(one code path). From ``P1 Pinv = I``: ``P1' Pinv + P1 Pinv' = 0``, so
+State of the controller. P1 itself, as (3.4.3) has it (row-major, n x n; the
+expressions read its upper triangle). The law needs ``w = P1^{-1} e``; it is written
+as the symbolic LDL^T solve of ``P1 w = e`` (SymPy ``LDLsolve``: after CSE about 70
+operations for n = 4, no pivoting, stable because P1 is symmetric positive definite),
+never as an explicit inverse. (Until adaptrack 0.1 the state was ``Pinv = P1^{-1}``
+with ``Pinv' = -(A1^T Pinv + Pinv A1 + Pinv Q1 Pinv)``: the same solution, but its
+quadratic term made the step control take ~1.5 times as many steps on Ex 6.3.1.)
 
-    Pinv' = -Pinv P1' Pinv = -Pinv (P1 A1^T + A1 P1 + Q1) Pinv
-          = -(A1^T Pinv + Pinv A1 + Pinv Q1 Pinv),      Pinv(0) = P0^{-1}        (*)
+Lyapunov function (Theorem 3.4.1 proof; (3.4.23) with ptilde for phat, erratum 5),
+with ``Pinv = P1^{-1}`` and ``Pinv' = -Pinv P1' Pinv`` (from ``P1 Pinv = I``):
 
-an exact identity, with no inverse left. Because ``Pinv D D^T Pinv = Z (Y_x^T Y_x) Z^T``
-with ``Z = Pinv Y_p Gamma^{-1}`` (n x q), (*) is written with that product (much
-smaller trees than forming D).
-
-Lyapunov function (Theorem 3.4.1 proof; (3.4.23) with ptilde for phat, erratum 5)
-
-    V = e^T Pinv e + ptilde^T Gamma ptilde.
+    V = e^T Pinv e + ptilde^T Gamma ptilde = e^T w + ptilde^T Gamma ptilde.
 
 With phat' from (3.4.2), ``Y_p ptilde' = -Y_p Gamma^{-1} Y_x^T Pinv e = -D Pinv e``, so
 ``e' = (A1 - D Pinv) e + Y_x ptilde`` (3.4.5), and
@@ -112,6 +109,19 @@ def _symmetric(syms: list[list[sp.Symbol]]) -> Matrix:
     return Matrix(n, n, lambda i, j: syms[min(i, j)][max(i, j)])
 
 
+def _spd_solve(P: Matrix, b: Matrix) -> Matrix:
+    """``P^{-1} b`` for a symmetric positive definite matrix of symbols, as expressions.
+
+    The LDL^T solve is done on placeholder right-hand sides and the entries of b
+    substituted afterwards, so the (possibly large) entries of b are not copied
+    through the elimination.
+    """
+    n = P.shape[0]
+    z = sp.symbols(f"_rhs0:{n}", real=True)
+    w = sp.Matrix(P).LDLsolve(sp.Matrix(z))
+    return Matrix(w.xreplace(dict(zip(z, b, strict=True))))
+
+
 def _validate(
     model: Plant, variant: Any, Gamma: Any, P0: Any, a0: Any, Q: Any, phat0: Any, unknown: dict
 ) -> tuple[list[str], dict]:
@@ -172,7 +182,7 @@ def mrac(
         law uses ``Gamma^{-1}`` (Ex 3.8.1: ``Gamma = 0.1``).
     P0
         Required except for ``corollary_3_4_2``: ``P1(0) > 0`` (n x n, or a scalar
-        times I). The state holds ``P0^{-1}``.
+        times I). ``P1(0) = P0`` (the state is P1).
     a0
         ``a0 > 0`` of (3.4.4) (default 1).
     Q
@@ -190,8 +200,8 @@ def mrac(
     -------
     Design
         Layout (names get a trailing ``_`` on a clash with the plant's):
-        ``controller_states = (<p>_hat..., Pinv_1_1, Pinv_1_2, ..., Pinv_n_n)`` (phat,
-        then ``P1^{-1}`` row-major; the expressions read the upper triangle);
+        ``controller_states = (<p>_hat..., P1_1_1, P1_1_2, ..., P1_n_n)`` (phat,
+        then ``P1`` row-major; the expressions read the upper triangle);
         ``reference_symbols = (yd, yd_1, ..., yd_n)`` (``yd{i}, yd{i}_1, ...`` per output);
         ``gain_symbols = (k_1, ..., k_n, a0, Gammainv_1_1, ..., Gammainv_q_q)``
         (corollary_3_4_2: ``k..., Gammainv..., P_1_1, P_1_2, ..., P_n_n`` upper triangle);
@@ -213,9 +223,9 @@ def mrac(
     >>> from adaptrack import load_model
     >>> d = mrac(load_model("ex3_8_1"), gains=[-100, -50], Gamma=0.1, P0=1.0, phat0=[2.0])
     >>> [str(s) for s in d.controller_states]
-    ['p_hat', 'Pinv_1_1', 'Pinv_1_2', 'Pinv_2_1', 'Pinv_2_2']
-    >>> d.controller_rhs[0]
-    Gammainv_1_1*(Pinv_1_1*(x1 - yd) + Pinv_1_2*(p_hat*sin(x2) - yd_1))*sin(x2)
+    ['p_hat', 'P1_1_1', 'P1_1_2', 'P1_2_1', 'P1_2_2']
+    >>> d.controller_rhs[4]  # P1' = P1 A1^T + A1 P1 + Q1, entry (2, 2): D D^T = Gi^2 sin^4
+    Gammainv_1_1**2*sin(x2)**4 + 2*P1_1_2*k_1 + 2*P1_2_2*k_2 + a0 + 1
     >>> d.gain_values
     (-100.0, -50.0, 1.0, 10.0)
     """
@@ -306,10 +316,9 @@ def mrac(
             "V' = -e^T Q e. P depends on the gains: re-solve it when k changes."
         )
     else:
-        pi_syms = [[namer(f"Pinv_{i}_{j}") for j in range(1, n + 1)] for i in range(1, n + 1)]
-        Pinv = _symmetric(pi_syms)
+        p1_syms = [[namer(f"P1_{i}_{j}") for j in range(1, n + 1)] for i in range(1, n + 1)]
+        P1 = _symmetric(p1_syms)
         a0e = a0_sym
-        PP = Pinv * Pinv
         if variant == "theorem_3_6_1":
             # ||D + D^T||_F^2 = 2 tr(D D^T) + 2 tr(D^2), with D = Y_p Gi Y_x^T written
             # through q x q products: tr(D D^T) = tr(Y_p^T Y_p Gi Y_x^T Y_x Gi^T),
@@ -319,29 +328,30 @@ def mrac(
                 2 * ((Yp.T * Yp) * Gi * (Yx.T * Yx) * Gi.T).trace() + 2 * (C * Gi * C * Gi).trace()
             )
             s = a0e + sp.sqrt(frob2)
-            PQP = s * PP
+            Q1 = s * sp.eye(n)
             text = (
                 "Theorem 3.6.1 with Q1 = s I, s = a0 + ||D + D^T||_F: "
                 "V' = -e^T Pinv (s I + D + D^T) Pinv e <= -a0 |Pinv e|^2."
             )
         elif variant == "corollary_3_4_1":
-            PQP = (a0e + 1) * PP
+            Q1 = (a0e + 1) * sp.eye(n)
             text = "Corollary 3.4.1 (Y_p = 0): Q1 = (a0 + 1) I, V' = -(a0 + 1) |Pinv e|^2."
         else:
-            Z = Pinv * Yp * Gi
-            PQP = (a0e + 1) * PP + Z * (Yx.T * Yx) * Z.T
+            # D D^T = Y_p Gi (Y_x^T Y_x) Gi^T Y_p^T: q x q products, not n x n ones
+            Yg = Yp * Gi
+            Q1 = (a0e + 1) * sp.eye(n) + Yg * (Yx.T * Yx) * Yg.T
             text = (
                 "Theorem 3.4.1: Q1 = (a0 + 1) I + D D^T, "
                 "V' = -e^T Pinv (a0 I + (I + D)(I + D)^T) Pinv e <= 0."
             )
-        phat_dot = Gi * (Yx.T * (Pinv * e))
-        Pinv_dot = -(A1.T * Pinv + Pinv * A1 + PQP)
-        rhs = Matrix([*phat_dot, *Pinv_dot])
-        V = (e.T * Pinv * e)[0] + gamma_term
-        P0inv = np.linalg.inv(opt["P0"])
-        P0inv = (P0inv + P0inv.T) / 2
-        states = (*lin.estimates, *(s for row in pi_syms for s in row))
-        init = (*(float(v) for v in opt["phat0"]), *(float(v) for v in P0inv.ravel()))
+        w = _spd_solve(P1, e)
+        phat_dot = Gi * (Yx.T * w)
+        P1_dot = P1 * A1.T + A1 * P1 + Q1
+        rhs = Matrix([*phat_dot, *P1_dot])
+        V = (e.T * w)[0] + gamma_term
+        P0 = (opt["P0"] + opt["P0"].T) / 2
+        states = (*lin.estimates, *(s for row in p1_syms for s in row))
+        init = (*(float(v) for v in opt["phat0"]), *(float(v) for v in P0.ravel()))
         options.update(P0=opt["P0"].tolist(), a0=opt["a0"])
     default_phat = " phat0 defaulted to the true values." if phat0 is None else ""
     return Design(
@@ -362,7 +372,8 @@ def mrac(
         A1=law.A1,
         options=options,
         description=(
-            "Algorithm I (state-space MRAC), phat' = Gamma^{-1} Y_x^T Pinv e. "
+            "Algorithm I (state-space MRAC), phat' = Gamma^{-1} Y_x^T P1^{-1} e "
+            "(P1 the state; P1^{-1} e by a symbolic LDL^T solve), Pinv = P1^{-1}. "
             + text
             + gamma_note
             + default_phat
