@@ -1,4 +1,4 @@
-r"""Algorithm II: adaptive pole placement (thesis §4.2, Theorem 4.2.1; MATH.md errata 8-12).
+r"""Algorithm II: adaptive pole placement (thesis §4.2, Theorems 4.2.1-4.2.2; MATH.md errata 8-12).
 
 Under the extended matching conditions (Assumption 4.2.1) only ``yhat_n`` depends on
 phat, so ``Y_p = -(d yhat/d phat)`` (3.3.14) and ``D = Y_p Gamma^{-1} Y_x^T`` (4.2.9)
@@ -36,8 +36,40 @@ Choices and limits
   is implicit in u (``u (beta_hat - (dk/du)^T e) = ...``). Its denominator depends on the
   reference, which the Design's guard (in x, c, d only) cannot express, so this case is
   **refused**, not solved.
-- Several inputs (§4.2.3, (4.2.32)-(4.2.36)) are **refused** (not implemented).
 - Relative degree below n, or extended matching failing, are refused.
+
+Several inputs (§4.2.3, (4.2.30)-(4.2.36); errata M1, M2)
+---------------------------------------------------------
+A square plant with m = 2 inputs and vector relative degree ``(r_1, r_2)``,
+``r_1 + r_2 = n``. As in Algorithm I (§3.7), e stacks one block of size ``r_i`` per
+output, ``e' = A e + B (v - Y_d^(r)) + Y_x ptilde + Y_p ptilde'`` with
+``u = S_hat^{-1} (v - alpha_hat)`` ((3.7.12), S_hat the estimated decoupling matrix,
+(5.4.4)); ``A`` is block diagonal with one shift block per output and
+``B = [b_1, ..., b_m]``, ``b_i`` the unit vector of row ``l_i = r_1 + ... + r_i`` (the
+last row of block i). With ``v_i = y_d,i^(r_i) + K_i(x)^T e`` and (4.2.35)
+``phat' = Gamma^{-1} Y_x^T P2 e`` (so ``Y_p ptilde' = -D P2 e``, ``D = Y_p Gamma^{-1}
+Y_x^T`` (3.7.14)):
+
+    e' = (A + B K(x)^T - D P2) e + Y_x ptilde                                  (4.2.34)
+
+and ``A + B K(x)^T - D P2 = A2 = blockdiag(companion(a2^1), companion(a2^2))`` asks
+``B K^T = A2 - A + D P2``. ``B K^T`` and ``A2 - A`` vanish outside the rows ``l_i``, so
+``D P2`` must, and, P2 being non-singular, so must D: **D (and Y_p) may be non-zero
+only in the rows l_i**, i.e. only ``yhat^i_(r_i) = L_fhat^(r_i - 1) h_i`` may depend on
+phat. This is checked on ``Y_p`` (a row of Y_p that is not zero makes that row of D
+non-zero for a generic Gamma) and refused otherwise. In the rows ``l_i``:
+
+    K_i,j(x) = A2[l_i, j] + (D P2)[l_i, j],   j = 1, ..., n                     (M2)
+
+The own-block part ``j in block i`` is ``a2^i + (D P2)[l_i, block i]``; the cross-block
+entries ``(D P2)[l_i, j]``, j in the other block, are extra feedback of the other
+output's error (the thesis's (4.2.32e) has one k(x) from the last row of D only, in
+u_1 only). V and V' are those of the single-input case. The gate is the analysis
+layer's Assumption 4.2.2, (4.2.31) (psi in the intersection of ``span{g_i, ad_f g_i}``);
+erratum M1: when every ``r_i >= 2`` that intersection is ``{0}`` (the components
+``dh(c1 g1 + c2 ad_f g1) = -c2 S[:, 1]`` and ``dh(d1 g2 + d2 ad_f g2) = -d2 S[:, 2]``
+must agree, S non-singular), so plants with unknown parameters pass it only with some
+``r_i = 1``; the row structure the law needs holds for any psi when every ``r_i <= 2``.
 """
 
 from __future__ import annotations
@@ -97,12 +129,15 @@ def pole_placement(
     Parameters
     ----------
     plant
-        A single-input plant of relative degree n satisfying the extended matching
-        conditions (Assumption 4.2.1), with g independent of p (psi0 = 0).
+        A plant of (total) relative degree n with one input satisfying the extended
+        matching conditions (Assumption 4.2.1), or with two inputs (square, vector
+        relative degree) satisfying Assumption 4.2.2; g independent of p (psi0 = 0).
     poles, coefficients, gains
         Exactly one: the poles of ``A2``, its polynomial coefficients, or ``A2``'s last
         row ``(a2_1, ..., a2_n)`` (convention of :func:`companion_gains`; Ex 4.2.4's
-        ``d2 = -5, d1 = -20`` is ``gains = [-5, -20]``).
+        ``d2 = -5, d1 = -20`` is ``gains = [-5, -20]``). Two outputs: one list per
+        output (``gains=[[-2, -3], [-4]]``: A2 = blockdiag of the companion blocks),
+        or one list for both when ``r_1 = r_2``.
     Gamma
         Required: ``Gamma > 0`` (q x q or a scalar times I); the law uses ``Gamma^{-1}``.
     Q2
@@ -121,7 +156,8 @@ def pole_placement(
         ``reference_symbols = (yd, yd_1, ..., yd_n)``; ``gain_symbols = (k_1, ..., k_n,
         Gammainv_1_1, ..., Gammainv_q_q, P2_1_1, P2_1_2, ..., P2_n_n)`` (k = A2's last row,
         P2 upper triangle); ``lyapunov = e^T P2 e + ptilde^T Gamma ptilde``;
-        ``guard = beta_hat``; ``A1 = A2`` (numeric).
+        ``guard = beta_hat``; ``A1 = A2`` (numeric). Two outputs: ``yd1, yd1_1, ...,
+        yd2, ...`` and ``k1_1, ..., k2_1, ...`` per output, ``guard = det S_hat``.
 
     Raises
     ------
@@ -129,8 +165,9 @@ def pole_placement(
         Unknown keyword, Gamma missing, a matrix not SPD or of the wrong size,
         phat0 of the wrong size, invalid gains.
     SynthesisError
-        Extended matching fails, relative degree below n, more than one input,
-        psi0 != 0 (implicit law), or ``Y_p`` non-zero above its last row.
+        Extended matching fails, relative degree below n, more than two inputs,
+        psi0 != 0 (implicit law), or ``Y_p`` non-zero outside the last row of each
+        output's block.
 
     Examples
     --------
@@ -146,16 +183,17 @@ def pole_placement(
     raise_problems(problems, _METHOD)
     lin = linearization(plant, analysis, _METHOD)
     name, n, q = model.name, lin.size, len(lin.estimates)
-    if model.n_inputs != 1:
-        raise SynthesisError(
-            f"{_METHOD}: {name} has {model.n_inputs} inputs; the multi-input Algorithm II "
-            "(thesis §4.2.3, (4.2.32)-(4.2.36)) is not implemented: use mrac()"
-        )
+    m = model.n_inputs
     em = lin.analysis.extended_matching
     if not em.holds:
+        which = (
+            "the extended matching conditions (Assumption 4.2.1)"
+            if m == 1
+            else "the multi-input extended matching conditions (Assumption 4.2.2, (4.2.31))"
+        )
         raise SynthesisError(
-            f"{_METHOD}: {name} does not satisfy the extended matching conditions "
-            f"(Assumption 4.2.1): {em.reason or 'check failed'}; use mrac() (Algorithm I)"
+            f"{_METHOD}: {name} does not satisfy {which}: "
+            f"{em.reason or 'check failed'}; use mrac() (Algorithm I)"
         )
     if not lin.full_degree:
         raise SynthesisError(
@@ -170,18 +208,28 @@ def pole_placement(
             "p, psi0 != 0), so k(x) contains u and the law (4.2.4) is implicit in u; "
             "adaptrack does not solve that case: use mrac()"
         )
+    # rows l_i (0-based) that B selects: the last row of each output's block
+    last = [int(v) - 1 for v in np.cumsum(lin.degrees)]
     variables = [*model.states, *lin.estimates]
-    upper = [
+    outside = [
         (i, j)
-        for i in range(n - 1)
+        for i in range(n)
+        if i not in last
         for j in range(q)
         if not is_generically_zero(Yp[i, j], variables)
     ]
-    if upper:
-        i, j = upper[0]
+    if outside:
+        i, j = outside[0]
+        where = (
+            "only yhat_n to depend on phat (Assumption 4.2.1)"
+            if m == 1
+            else "D = Y_p Gamma^{-1} Y_x^T to be non-zero only in the last row of each "
+            f"output's block (rows {[r + 1 for r in last]}: only L_fhat^(r_i - 1) h_i may "
+            "depend on phat; Assumption 4.2.2)"
+        )
         raise SynthesisError(
             f"{_METHOD}: Y_p[{i + 1}, {j + 1}] = {Yp[i, j]} of {name} is not zero; "
-            "Algorithm II needs only yhat_n to depend on phat (Assumption 4.2.1)"
+            f"Algorithm II needs {where}"
         )
 
     per_output = gains_for(lin, _METHOD, poles=poles, coefficients=coefficients, gains=gains)
@@ -204,10 +252,24 @@ def pole_placement(
     Gi_num = np.linalg.inv(Gamma_num)
     Gi_num = (Gi_num + Gi_num.T) / 2
 
-    # k_j(x) = a2_j + (D P2)_(n, j), D_(n, .) = Y_p[n, :] Gamma^{-1} Y_x^T
-    DP2_last = Yp[n - 1, :] * Gi * Yx.T * P2
+    # K_i,j(x) = A2[l_i, j] + (D P2)[l_i, j], D[l_i, .] = Y_p[l_i, :] Gamma^{-1} Y_x^T
+    # (4.2.13) with erratum 9; (M2) for two outputs. The own-block part enters through
+    # the gain symbols (v_i = top_i + sum_j k_i,j e_j); the cross-block part (two outputs
+    # only) is added to the top reference symbol y_d,i^(r_i), which appears only in v_i.
     k_syms = law.gain_symbols
-    control = law.control.xreplace({k: k + DP2_last[0, j] for j, k in enumerate(k_syms)})
+    DP2 = Yp.extract(last, list(range(q))) * Gi * Yx.T * P2
+    repl: dict[sp.Symbol, sp.Expr] = {}
+    start = 0
+    for i, r in enumerate(lin.degrees):
+        block = range(start, start + r)
+        for j in block:
+            repl[k_syms[j]] = k_syms[j] + DP2[i, j]
+        cross = sum((DP2[i, j] * e[j] for j in range(n) if j not in block), sp.S.Zero)
+        if cross != 0:
+            top = law.reference_symbols[start + i + r]  # y_d,i^(r_i): r_i + 1 symbols each
+            repl[top] = top + cross
+        start += r
+    control = law.control.xreplace(repl)
     rhs = Gi * (Yx.T * (P2 * e))
     if q <= _SYMBOLIC_GAMMA_MAX_Q:
         gamma_term = (ptilde.T * Gi.adjugate(method="berkowitz") * ptilde)[0] / Gi.det(
@@ -254,8 +316,15 @@ def pole_placement(
             "phat0": opt["phat0"].tolist(),
         },
         description=(
-            "Algorithm II (adaptive pole placement, Theorem 4.2.1): k_j(x) = a2_j + "
-            "(D P2)_(n,j), phat' = Gamma^{-1} Y_x^T P2 e, e' = A2 e + Y_x ptilde, "
+            (
+                "Algorithm II (adaptive pole placement, Theorem 4.2.1): k_j(x) = a2_j + "
+                "(D P2)_(n,j), "
+                if m == 1
+                else "Algorithm II, two inputs (Theorem 4.2.2): K_i,j(x) = A2[l_i,j] + "
+                "(D P2)[l_i,j] for the last row l_i of each output's block, "
+                "u = S_hat^{-1}(v - alpha_hat), "
+            )
+            + "phat' = Gamma^{-1} Y_x^T P2 e, e' = A2 e + Y_x ptilde, "
             "V' = -e^T Q2 e. P2 depends on A2 and Q2: re-solve it when they change."
             + gamma_note
             + default_phat
