@@ -1,4 +1,4 @@
-r"""Algorithm III: input-output adaptive control with zero dynamics (Ch. 5, SISO).
+r"""Algorithm III: input-output adaptive control with zero dynamics (Ch. 5, SISO and MIMO).
 
 Algorithm A of section 5.3 (Theorem 5.3.1). The plant has relative degree
 r < n; the analysis supplies ``zhat1 = (h, L_fhat h, ..., L_fhat^(r-1) h)``
@@ -66,6 +66,38 @@ and ``Q1 = (a0 + 1) I + D D^T`` gives ``V = E^T Pinv E + ptilde^T Gamma ptilde``
 the derivation above with e -> E and A1 -> Ac. Here V bounds z2 too. For Ex 5.6.1
 (x3' = x1 - 4 x3): A21 = (1, 0), A22 = -4, and k = (-52, -14), k_z = -8 give
 ``det(sI - Ac) = (s + 6)^3`` (5.6.14).
+
+Option ``algorithm = "B"`` (Theorem 5.3.2, (5.3.20)-(5.3.23))
+-------------------------------------------------------------
+The pole-placement law of Algorithm II on the r-dimensional error, under the extended
+matching condition for that error (only ``zhat1_r`` depends on phat): state-dependent
+gains ``k_j(x) = a2_j + (D P2)_(r, j)``, ``phat' = Gamma^{-1} Z_x^T P2 e`` with
+``P2 A2 + A2^T P2 = -Q2``, ``e' = A2 e + Z_x ptilde`` and ``V' = -e^T Q2 e``; derivation
+and errata Z1, Z2 in :mod:`._input_output_b`. SISO only; no P0, a0 or
+``zero_dynamics_feedback`` (refused when given).
+
+MIMO (sections 5.4-5.5, (5.5.1)-(5.5.8), Theorem 5.5.1)
+-------------------------------------------------------
+For a square plant with m = 2 inputs and vector relative degree (r_1, r_2), R = r_1 + r_2
+< n, the analysis layer gives ``zhat1`` stacked per output (5.5.2) (``lin.yhat``, R
+entries), ``alpha_hat = (L_fhat^(r_i) h_i)_i``, the estimated decoupling matrix
+``S_hat(x, phat)`` (5.4.4) (``lin.beta_hat``), the R-row regressors ``Z_xm, Z_pm`` (5.5.6)
+and the complementary coordinates z2 (``normal_form.z2``, n - R functions with
+``L_(g_j) z2 = 0`` for every input column, chosen among the states or given in the model
+file). The control (5.5.4) ``u = S_hat^{-1} (v - alpha_hat)``, ``v_i = y_(d,i)^(r_i) +
+k_i^T e_i``, gives the error model (5.5.5) in the form (5.3.11) with the block companion
+``A1 = diag(A1_1, A1_2)`` (R x R): every ``zhat1`` coordinate that is not the last of its
+block has ``L_ghat = 0``, and the last ones obey ``zhat1' = alpha_hat + S_hat u +
+Z_xm ptilde + Z_pm ptilde'`` by the same computation as (3.3.12). Hence the law (5.5.8) is
+Algorithm A above with ``Pinv`` R x R, ``D_m = Z_pm Gamma^{-1} Z_xm^T`` and
+``Q_m = (a0 + 1) I + D_m D_m^T`` (the thesis leaves Q_m undefined; this is (5.3.12e)), and
+the same V and V' hold, with e of length R. The Design's guard is ``det S_hat``: a run
+stops with status SINGULAR where it reaches ``guard_min``. The zero dynamics (5.4.10)
+must be exponentially stable at the operating point (else SynthesisError); the
+zero-dynamics states and ``z2' = Psi(0, z2)`` are named in the Design's description and
+``options["zero_dynamics"]``. Local exponential stability does not bound z2 globally: a run
+whose z2 escapes stops on the simulator's state bound (status STATE_BOUND).
+``zero_dynamics_feedback`` and algorithm B are SISO only.
 """
 
 from __future__ import annotations
@@ -78,6 +110,7 @@ import sympy as sp
 from ..geometry import Analysis, is_generically_zero
 from ..model import Plant
 from ._design import Design
+from ._input_output_b import algorithm_b, check_matching
 from ._law import Linearization, Namer, exact_number, gains_for, linearization, tracking_law
 from ._mrac import _SYMBOLIC_GAMMA_MAX_Q, _symmetric
 from ._options import (
@@ -102,6 +135,8 @@ _ALLOWED = (
     "a0",
     "phat0",
     "zero_dynamics_feedback",
+    "algorithm",
+    "Q2",
     "analysis",
 )
 # random points used to fit A21, A22 of the option (then verified symbolically)
@@ -143,6 +178,25 @@ def _linear_complement(lin: Linearization, z2: tuple[sp.Expr, ...]) -> tuple[Mat
     return A[:, :r], A[:, r:]
 
 
+def _zero_dynamics_summary(nf: Any) -> tuple[str, dict[str, Any]]:
+    """A sentence and a JSON-ready record of z2, the zero-dynamics states and Psi(0, z2)."""
+    eig = [complex(z) for z in nf.eigenvalues]
+    record = {
+        "z2": [str(e) for e in nf.z2],
+        "states": [str(s) for s in nf.zero_dynamics_states],
+        "dynamics": [str(e) for e in nf.zero_dynamics],
+        "eigenvalues": [[z.real, z.imag] for z in eig],
+    }
+    text = f"zero-dynamics states z2 = ({', '.join(record['z2'])})"
+    if nf.zero_dynamics:
+        pairs = ", ".join(
+            f"{s}' = {e}" for s, e in zip(record["states"], record["dynamics"], strict=True)
+        )
+        text += f" with zero dynamics z2' = Psi(0, z2): {pairs} (true parameters)"
+    text += f", linearized eigenvalues {', '.join(f'{z:.4g}' for z in eig) or '?'}"
+    return text, record
+
+
 def input_output(
     plant: Plant,
     *,
@@ -154,22 +208,28 @@ def input_output(
     a0: Any = None,
     phat0: Any = None,
     zero_dynamics_feedback: Any = None,
+    algorithm: Any = None,
+    Q2: Any = None,
     analysis: Analysis | None = None,
     **unknown: Any,
 ) -> Design:
-    """Algorithm III, Algorithm A of Theorem 5.3.1 (SISO, r < n); see the module doc.
+    """Algorithm III: Algorithm A (Theorem 5.3.1, SISO; Theorem 5.5.1, MIMO) or B (5.3.2).
+
+    See the module doc.
 
     Parameters
     ----------
     plant
-        SISO plant of relative degree r < n with exponentially stable zero dynamics.
+        SISO plant of relative degree r < n, or square 2-input plant of vector relative
+        degree (r_1, r_2) with r_1 + r_2 < n, with exponentially stable zero dynamics.
     poles, coefficients, gains
-        Exactly one, for the r-dimensional error (convention of :func:`companion_gains`).
+        Exactly one, for the r-dimensional error (convention of :func:`companion_gains`;
+        one list per output for MIMO). With ``algorithm="B"`` they give ``A2``.
     Gamma
         Required: ``Gamma > 0`` (q x q or a scalar times I); the law uses ``Gamma^{-1}``.
     P0
-        Required: ``P1(0) > 0``, r x r (n x n with ``zero_dynamics_feedback``), or a
-        scalar times I. The state holds ``P0^{-1}``.
+        Required for algorithm A: ``P1(0) > 0``, r x r (n x n with
+        ``zero_dynamics_feedback``), or a scalar times I. The state holds ``P0^{-1}``.
     a0
         ``a0 > 0`` of (5.3.12e) (default 1).
     phat0
@@ -177,6 +237,12 @@ def input_output(
     zero_dynamics_feedback
         Optional gains ``k_z`` (n - r numbers) on ``z2 - z2d`` (module doc); needs
         linear complementary dynamics and a Hurwitz ``Ac``.
+    algorithm
+        ``"A"`` (default, (5.3.12) / (5.5.8)) or ``"B"`` ((5.3.20)-(5.3.23), SISO, extended
+        matching for the r-dimensional error).
+    Q2
+        Algorithm B only: ``Q2 > 0`` (r x r or a scalar times I; default I) of
+        ``P2 A2 + A2^T P2 = -Q2``.
     analysis
         ``analyze(plant)`` if already computed.
     **unknown
@@ -185,7 +251,10 @@ def input_output(
     Returns
     -------
     Design
-        ``method = "input_output"``; ``controller_states = (<p>_hat..., Pinv_1_1, ...,
+        Algorithm B: as :func:`pole_placement`'s layout (states ``<p>_hat...``, gains
+        ``k_1..k_r, Gammainv_.., P2_i_j`` upper triangle, ``V = e^T P2 e + ptilde^T Gamma
+        ptilde``, ``A1 = A2``). Algorithm A: ``method = "input_output"``;
+        ``controller_states = (<p>_hat..., Pinv_1_1, ...,
         Pinv_N_N[, z2d_1, ...])`` with N = r (N = n and the filter with the option);
         ``gain_symbols = (k_1, ..., k_r[, kz_1, ...], a0, Gammainv_1_1, ...)``;
         ``error`` = e (r) or E = (e, z2 - z2d) (n); ``A1`` = A1 or Ac;
@@ -195,10 +264,13 @@ def input_output(
     ------
     OptionsError
         Unknown keyword, Gamma or P0 missing or invalid, a0 <= 0, invalid gains,
-        ``zero_dynamics_feedback`` of the wrong length or with a non-Hurwitz Ac.
+        ``zero_dynamics_feedback`` of the wrong length or with a non-Hurwitz Ac,
+        ``algorithm`` not "A"/"B", Q2 with A, or P0/a0/zero_dynamics_feedback with B.
     SynthesisError
-        Relative degree undefined, r = n (use mrac), more than one input, zero
-        dynamics not exponentially stable, or (option) nonlinear z2 dynamics.
+        Relative degree undefined, r = n (use mrac), more than two inputs, zero
+        dynamics not exponentially stable, (option) nonlinear z2 dynamics, algorithm B
+        or zero_dynamics_feedback with several inputs, algorithm B without the extended
+        matching condition for the r-dimensional error or with Z_x depending on u.
 
     Examples
     --------
@@ -215,20 +287,39 @@ def input_output(
     model = plant.design_model()
     n, q = model.n_states, model.n_parameters
     problems = check_unknown(_METHOD, unknown, _ALLOWED)
+    alg = "A" if algorithm is None else algorithm
+    if alg not in ("A", "B"):
+        problems.append(
+            "option 'algorithm' must be 'A' (Theorem 5.3.1, (5.3.12)) or 'B' (Theorem 5.3.2, "
+            f"(5.3.20)-(5.3.23)); got {algorithm!r}"
+        )
     if q == 0:
         problems.append("the plant has no unknown parameters; nothing to adapt: use exact()")
     if Gamma is None:
         problems.append("option 'Gamma' is required: the adaptation gain, q x q SPD or a scalar")
-    if P0 is None:
-        problems.append("option 'P0' is required: P1(0) > 0, a matrix or a scalar times I")
+    if alg == "B":
+        for name, value in (("P0", P0), ("a0", a0), ("zero_dynamics_feedback",
+                                                     zero_dynamics_feedback)):
+            if value is not None:
+                problems.append(
+                    f"option '{name}' is not used by algorithm 'B' (P2 is fixed by "
+                    f"P2 A2 + A2^T P2 = -Q2); got {value!r}"
+                )
+    else:
+        if P0 is None:
+            problems.append("option 'P0' is required: P1(0) > 0, a matrix or a scalar times I")
+        if Q2 is not None:
+            problems.append(f"option 'Q2' is used only by algorithm 'B'; got {Q2!r}")
     a0v = positive_scalar("a0", 1.0 if a0 is None else a0, problems)
     raise_problems(problems, _METHOD)
 
     lin = linearization(plant, analysis, _METHOD)
-    if model.n_inputs != 1 or len(lin.degrees) != 1:
+    m = model.n_inputs
+    if m != 1 and (alg == "B" or zero_dynamics_feedback is not None):
+        what = "algorithm 'B'" if alg == "B" else "zero_dynamics_feedback"
         raise SynthesisError(
-            f"{_METHOD}: {model.name} has {model.n_inputs} inputs; Algorithm III is "
-            "implemented for SISO plants (section 5.3)"
+            f"{_METHOD}: {model.name} has {m} inputs; {what} is implemented for SISO "
+            "plants only (section 5.3); the MIMO version (section 5.5) is algorithm 'A'"
         )
     r = lin.size
     if lin.full_degree:
@@ -250,7 +341,10 @@ def input_output(
     use_zdf = zero_dynamics_feedback is not None
     N = n if use_zdf else r
     problems = []
-    P0m = spd_matrix("P0", P0, N, problems)
+    if alg == "B":
+        Q2m = spd_matrix("Q2", 1.0 if Q2 is None else Q2, r, problems)
+    else:
+        P0m = spd_matrix("P0", P0, N, problems)
     Gm = spd_matrix("Gamma", Gamma, q, problems)
     ph0 = finite_vector(
         "phat0", model.true_values if phat0 is None else phat0, model.parameter_symbols, problems
@@ -267,9 +361,22 @@ def input_output(
                 f"coordinate); got {zero_dynamics_feedback!r}"
             )
     raise_problems(problems, _METHOD)
+    if alg == "B":
+        check_matching(lin, _METHOD)
     per_output = gains_for(lin, _METHOD, poles=poles, coefficients=coefficients, gains=gains)
     namer = Namer(set(lin.taken))
     law = tracking_law(lin, per_output, namer)
+    zd_text, zd_record = _zero_dynamics_summary(nf)
+    head = (
+        f"Algorithm III (input-output, Theorem {'5.3.2' if alg == 'B' else '5.3.1'}"
+        + (f", MIMO section 5.5, vector relative degree {lin.degrees}" if m > 1 else "")
+        + f"), total relative degree {r} < n = {n}; {zd_text}."
+    )
+    if alg == "B":
+        return algorithm_b(
+            lin, law, namer, Gamma=Gm, Q2=Q2m, phat0=ph0, phat0_defaulted=phat0 is None,
+            description=head, method=_METHOD, extra_options={"zero_dynamics": zd_record},
+        )
     e, Yx, Yp, A1s = law.error, lin.Y_x, lin.Y_p, law.A1_symbolic
     A1num = law.A1
     beta = lin.beta_hat[0, 0]
@@ -357,6 +464,8 @@ def input_output(
         "a0": float(a0v),
         "phat0": ph0.tolist(),
         "zero_dynamics_feedback": None if kz is None else kz.tolist(),
+        "algorithm": "A",
+        "zero_dynamics": zd_record,
     }
     return Design(
         method=_METHOD,
@@ -376,10 +485,11 @@ def input_output(
         A1=A1num,
         options=options,
         description=(
-            f"Algorithm III (input-output, Algorithm A of Theorem 5.3.1), relative degree "
-            f"{r} < n = {n}, zero-dynamics eigenvalues "
-            f"{', '.join(f'{complex(z):.4g}' for z in nf.eigenvalues) if nf else '?'}; "
-            "phat' = Gamma^{-1} Z_x^T Pinv e, V' = -e^T Pinv (a0 I + (I + D)(I + D)^T) Pinv e."
+            head
+            + " Algorithm A: phat' = Gamma^{-1} Z_x^T Pinv e, "
+            "V' = -e^T Pinv (a0 I + (I + D)(I + D)^T) Pinv e."
+            + (" u = S_hat^{-1} (v - alpha_hat) (5.5.4); the run stops (SINGULAR) where "
+               "det S_hat reaches guard_min." if m > 1 else "")
             + note
             + (" phat0 defaulted to the true values." if phat0 is None else "")
         ),

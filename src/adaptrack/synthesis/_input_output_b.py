@@ -1,0 +1,179 @@
+r"""Algorithm III, Algorithm B (Theorem 5.3.2, (5.3.20)-(5.3.23); MATH.md errata 4, 9, 10, 16).
+
+Algorithm B is the pole-placement law of Algorithm II (:mod:`._pole_placement`) applied to
+the r-dimensional error of (5.3.11),
+
+    e' = A1 e + Z_x ptilde + Z_p ptilde',        z2' = Psi_1(e, z2),          (5.3.11)
+
+``e = zhat1 - Y_d`` (r entries), ``Z_x = (d zhat1/dx)(psi + psi0 u)`` and
+``Z_p = -(d zhat1/d phat)`` (the analysis layer's ``Y_x, Y_p``, r rows).
+
+Extended matching for the r-dimensional error. Theorem 5.3.2 asks for "the extended
+matching conditions (4.2.1)"; what its proof uses is that only the last coordinate
+``zhat1_r`` depends on phat, i.e. rows 1..r-1 of ``Z_p`` vanish identically. Then
+``D = Z_p Gamma^{-1} Z_x^T`` (5.3.12e) has a single non-zero (r-th) row and so has
+``D P2`` for any P2. The method checks exactly that (symbolically) and refuses otherwise.
+
+Choose a constant Hurwitz companion ``A2`` (r x r) with last row
+``a2 = (a2_1, ..., a2_r)`` (the ``poles``/``coefficients``/``gains`` options, convention of
+:func:`companion_gains`), ``Q2 > 0`` and
+
+    P2 A2 + A2^T P2 = -Q2                      (5.3.22, erratum Z1: printed P2 A1 + A2^T P2)
+
+    v     = y_d^(r) + k(x)^T e,  u = (v - alpha_hat) / beta_hat                  (5.3.20)
+    k_j(x) = a2_j + (D P2)_(r, j) = a2_j + sum_i D_(r,i) (P2)_(i,j),  j = 1..r   (5.3.23)
+    phat' = + Gamma^{-1} Z_x^T P2 e        ((5.3.21) is written for ptilde: ptilde' = -phat')
+
+(erratum Z2: (5.3.23) prints the row index n and ``- d_(n-j+1)``; with r < n the row of D
+that is non-zero is the r-th, and the constant part is ``a2_j`` of A2's last row, as in
+MATH.md erratum 9 for (4.2.13).) The closed loop: ``A + b k(x)^T = A2 + b (D P2)_(r, .)
+= A2 + D P2`` because D P2 has only its r-th row, and ``Z_p ptilde' = -Z_p phat' = -D P2 e``,
+so (5.3.11) becomes
+
+    e' = (A2 + D P2) e + Z_x ptilde - D P2 e = A2 e + Z_x ptilde.
+
+With ``V = e^T P2 e + ptilde^T Gamma ptilde`` ((5.3.24) without ``c2 z2^T z2``; erratum 16
+for the Gamma term):
+
+    V' = e^T (P2 A2 + A2^T P2) e + 2 e^T P2 Z_x ptilde - 2 ptilde^T Gamma Gamma^{-1} Z_x^T P2 e
+       = -e^T Q2 e <= 0.
+
+As for Algorithm A, V does not contain z2: boundedness of z2 rests on exponentially stable
+zero dynamics ((A3) of Theorem 5.3.1), which the caller has checked. Not implemented (refused):
+several inputs, ``zero_dynamics_feedback``, and ``Z_x`` depending on u (g depends on p), where
+k(x) contains u and (5.3.20) is implicit in u (as in :mod:`._pole_placement`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+from ..geometry import is_generically_zero
+from ._design import Design
+from ._law import Linearization, Namer, TrackingLaw
+from ._mrac import _SYMBOLIC_GAMMA_MAX_Q, _symmetric
+from ._options import SynthesisError
+from ._reference_model import lyapunov_solution
+
+__all__ = ["algorithm_b", "check_matching"]
+
+Matrix = sp.ImmutableMatrix
+
+
+def check_matching(lin: Linearization, method: str) -> None:
+    """Refuse unless only ``zhat1_r`` depends on phat and ``Z_x`` is free of u."""
+    model = lin.model
+    r, q = lin.size, len(lin.estimates)
+    Yx, Yp = lin.Y_x, lin.Y_p
+    variables = [*model.states, *lin.estimates]
+    upper = [
+        (i, j) for i in range(r - 1) for j in range(q)
+        if not is_generically_zero(Yp[i, j], variables)
+    ]
+    if upper:
+        i, j = upper[0]
+        raise SynthesisError(
+            f"{method}: algorithm 'B' needs the extended matching condition for the "
+            f"{r}-dimensional error (only zhat1_{r} may depend on phat, Theorem 5.3.2); "
+            f"for {model.name}, Z_p[{i + 1}, {j + 1}] = {Yp[i, j]} is not zero: use "
+            "algorithm 'A'"
+        )
+    in_u = sorted(str(s) for s in Yx.free_symbols & set(model.inputs))
+    if in_u:
+        raise SynthesisError(
+            f"{method}: Z_x of {model.name} depends on the input ({', '.join(in_u)}: g "
+            "depends on p), so k(x) of (5.3.23) contains u and (5.3.20) is implicit in u; "
+            "adaptrack does not solve that case: use algorithm 'A'"
+        )
+
+
+def algorithm_b(
+    lin: Linearization,
+    law: TrackingLaw,
+    namer: Namer,
+    *,
+    Gamma: np.ndarray,
+    Q2: np.ndarray,
+    phat0: np.ndarray,
+    phat0_defaulted: bool,
+    description: str,
+    method: str,
+    extra_options: dict | None = None,
+) -> Design:
+    """The Design of Algorithm B (module doc) from the shared linearizing law."""
+    model = lin.model
+    r, q = lin.size, len(lin.estimates)
+    A2 = law.A1
+    P2_num = lyapunov_solution(A2, Q2)
+    e, Yx, Yp = law.error, lin.Y_x, lin.Y_p
+    ptilde = Matrix(model.parameter_symbols) - Matrix(lin.estimates)
+    gi_syms = [[namer(f"Gammainv_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
+    Gi = Matrix(gi_syms)
+    p_syms = [
+        [namer(f"P2_{i}_{j}") if j >= i else None for j in range(1, r + 1)]
+        for i in range(1, r + 1)
+    ]
+    P2 = _symmetric(p_syms)
+    Gi_num = np.linalg.inv(Gamma)
+    Gi_num = (Gi_num + Gi_num.T) / 2
+    # k_j(x) = a2_j + (D P2)_(r, j), D_(r, .) = Z_p[r, :] Gamma^{-1} Z_x^T      (5.3.23)
+    DP2_last = Yp[r - 1, :] * Gi * Yx.T * P2
+    k_syms = law.gain_symbols
+    control = law.control.xreplace({k: k + DP2_last[0, j] for j, k in enumerate(k_syms)})
+    rhs = Gi * (Yx.T * (P2 * e))
+    if q <= _SYMBOLIC_GAMMA_MAX_Q:
+        gamma_term = (ptilde.T * Gi.adjugate(method="berkowitz") * ptilde)[0] / Gi.det(
+            method="berkowitz"
+        )
+        gamma_note = ""
+    else:
+        gamma_term = (ptilde.T * Matrix(Gamma.tolist()) * ptilde)[0]
+        gamma_note = f" V uses the numeric Gamma (q = {q} > {_SYMBOLIC_GAMMA_MAX_Q})."
+    V = (e.T * P2 * e)[0] + gamma_term
+    gain_syms = [
+        *k_syms,
+        *(s for row in gi_syms for s in row),
+        *(p_syms[i][j] for i in range(r) for j in range(i, r)),
+    ]
+    gain_vals = [
+        *law.gain_values,
+        *(float(v) for v in Gi_num.ravel()),
+        *(float(P2_num[i, j]) for i in range(r) for j in range(i, r)),
+    ]
+    return Design(
+        method=method,
+        plant=model,
+        controller_states=tuple(lin.estimates),
+        controller_init=tuple(float(v) for v in phat0),
+        reference_symbols=law.reference_symbols,
+        reference_orders=law.reference_orders,
+        gain_symbols=tuple(gain_syms),
+        gain_values=tuple(gain_vals),
+        control=Matrix(control),
+        controller_rhs=Matrix(rhs),
+        error=e,
+        lyapunov=V,
+        guard=law.guard,
+        estimate_slice=(0, q),
+        A1=A2,
+        options={
+            "algorithm": "B",
+            "gains": [k.tolist() for k in law.gains],  # A2's last row
+            "Gamma": Gamma.tolist(),
+            "Q2": Q2.tolist(),
+            "P2": P2_num.tolist(),
+            "phat0": phat0.tolist(),
+            "zero_dynamics_feedback": None,
+            **(extra_options or {}),
+        },
+        description=(
+            description
+            + " Algorithm B (Theorem 5.3.2): k_j(x) = a2_j + (D P2)_(r,j), "
+            "phat' = Gamma^{-1} Z_x^T P2 e, e' = A2 e + Z_x ptilde, V' = -e^T Q2 e. "
+            "P2 depends on A2 and Q2: re-solve it when they change."
+            + gamma_note
+            + (" phat0 defaulted to the true values." if phat0_defaulted else "")
+        ),
+    )
+
