@@ -24,7 +24,6 @@ plus the integrator of :mod:`adaptrack.codegen._integrator` (``integrate``,
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 from collections import OrderedDict
@@ -573,13 +572,25 @@ def _input_key(specs: list[KernelSpec], sizes: dict[str, int], has_disturbance: 
                       sp.__version__)
 
 
-@functools.cache
-def _generator_fingerprint() -> str:
-    """Hash of the code that turns specs into a module (this file, printer, templates)."""
+def _read_generator_fingerprint() -> str:
+    """Hash of the code that turns specs into a module (this file, printer, templates).
+
+    Taken when this module is imported, with the templates as loaded in memory: a
+    process must not file a module made by the code it runs under the hash of files
+    edited since it started.
+    """
     here = Path(__file__).parent
-    texts = [(here / name).read_text(encoding="utf-8")
-             for name in ("_compile.py", "_printer.py", "_integrator.py", "_cache.py")]
+    texts = [TEMPLATE, GENERIC]
+    for name in ("_compile.py", "_printer.py", "_cache.py"):
+        try:
+            texts.append((here / name).read_text(encoding="utf-8"))
+        except OSError:  # pragma: no cover - an installed package always has its files
+            texts.append(name)
     return module_key("\x1f".join(texts), CODEGEN_VERSION, _adaptrack_version)
+
+
+def _generator_fingerprint() -> str:
+    return _GENERATOR_FINGERPRINT
 
 
 def _read_index(index_path: Path, directory: Path) -> tuple | None:
@@ -881,3 +892,6 @@ def compile_kernels(
         while len(_MEMO) > _MEMO_SIZE:
             _MEMO.popitem(last=False)
     return kernels
+
+
+_GENERATOR_FINGERPRINT = _read_generator_fingerprint()

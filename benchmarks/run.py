@@ -1,0 +1,178 @@
+"""The speed figures of the issue, measured in one run: ``python benchmarks/run.py [--json]``.
+
+Problem: the Ex 6.3.1 closed loop under the real ``adaptrack.synthesis.mrac``
+design (22 states: x (4), phat (2), P1 (16)), t in [0, 10], rtol 1e-6, atol 1e-9,
+y_d = sin 8t, four poles at -10, phat(0) = (12, 2), Gamma = 10 I, P1(0) = 0.1 I,
+a0 = 1, x(0) = 0 (the settings and the two hand-written baselines are those of
+``bench_ex631.py``; the scenario's Gamma = I stops SINGULAR at t = 0.045, which
+would flatter every engine).
+
+Figures (ratios are measured in this process, against baselines run here):
+
+- ``single_speedup_vs_python_control``: python-control ``nlsys`` +
+  ``input_output_response`` (RK45, hand-written NumPy RHS) time over adaptrack's
+  ``simulate`` time, each the minimum over repeats;
+- ``single_speedup_vs_solve_ivp_numpy``: the same with SciPy ``solve_ivp``;
+- ``batch_runs_per_second``: ``simulate_batch`` of ``--batch`` runs with random
+  phat(0) (uniform +-20 % around (12, 2)), on NUMBA_NUM_THREADS threads (default:
+  the machine's cores);
+- ``first_run_s``: a fresh process with an empty kernel cache, from after the
+  imports to the end of the first run: load the model, analyse, synthesise,
+  generate and compile the kernels, integrate;
+- ``warm_start_s``: a second fresh process on that (now warm) cache, from after
+  the imports until the integrator has taken its first step (a run to
+  t = 1e-3); ``*_with_imports_s`` add the interpreter start and the imports
+  (sympy, numpy, numba: about 0.5 s of it).
+
+Absolute times drift with machine load; the ratios, measured back to back in one
+process, much less. Needs ``pip install -e '.[bench]'`` (python-control).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("NUMBA_NUM_THREADS", str(os.cpu_count() or 1))
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ[_var] = "1"  # small matrices: BLAS threads only add overhead
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_ex631 import A0, ATOL, GAMMA, P0, PHAT0, RTOL, T_EVAL, T_FINAL, best, hand_rhs  # noqa: E402
+
+# the child process of first_run_s / warm_start_s: prints one JSON line
+_CHILD = r"""
+import json, sys, time
+t_start = float(sys.argv[2])
+import adaptrack
+from adaptrack import analyze, load_model
+from adaptrack.sim import SimOptions, simulate
+from adaptrack.synthesis import mrac, sinusoid
+t0 = time.perf_counter()
+plant = load_model("ex6_3_1")
+design = mrac(plant, poles=(-10.0,) * 4, Gamma={gamma}, P0={p0}, a0={a0},
+              phat0=(12.0, 2.0), analysis=analyze(plant))
+tr = simulate(design, reference=sinusoid(1.0, 8.0), t_final={t_final}, x0=(0, 0, 0, 0),
+              options=SimOptions(rtol={rtol}, atol={atol}), cache_dir=sys.argv[1])
+t1 = time.perf_counter()
+print(json.dumps({{"after_imports_s": t1 - t0, "with_imports_s": time.time() - t_start,
+                  "status": tr.status.name, "nsteps": tr.nsteps}}))
+"""
+
+
+def _child(cache_dir: str, t_final: float) -> dict:
+    code = _CHILD.format(gamma=GAMMA, p0=P0, a0=A0, t_final=t_final, rtol=RTOL, atol=ATOL)
+    start = time.time()
+    out = subprocess.run([sys.executable, "-c", code, cache_dir, repr(start)], check=True,
+                         capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def measure(repeats: int, batch: int, log) -> dict:
+    from adaptrack import load_model
+    from adaptrack.sim import SimOptions, simulate, simulate_batch
+    from adaptrack.synthesis import mrac, sinusoid
+
+    result: dict = {
+        "problem": "Ex 6.3.1, mrac (22 states), t in [0, 10], rtol 1e-6, atol 1e-9",
+        "cores": os.cpu_count(),
+        "numba_threads": int(os.environ["NUMBA_NUM_THREADS"]),
+        "python": platform.python_version(),
+        "machine": platform.processor() or platform.machine(),
+    }
+    with tempfile.TemporaryDirectory(prefix="adaptrack-bench-") as cache:
+        cold = _child(cache, T_FINAL)
+        warm = _child(cache, 1e-3)
+    result.update(first_run_s=cold["after_imports_s"],
+                  first_run_with_imports_s=cold["with_imports_s"],
+                  warm_start_s=warm["after_imports_s"],
+                  warm_start_with_imports_s=warm["with_imports_s"])
+    log(f"first run (empty cache): {cold['after_imports_s']:.2f} s after imports "
+        f"({cold['with_imports_s']:.2f} s with them); warm start to the first step: "
+        f"{warm['after_imports_s']:.2f} s ({warm['with_imports_s']:.2f} s)")
+
+    plant = load_model("ex6_3_1")
+    design = mrac(plant, poles=(-10.0,) * 4, Gamma=GAMMA, P0=P0, a0=A0, phat0=tuple(PHAT0))
+    ref, opts, x0 = sinusoid(1.0, 8.0), SimOptions(rtol=RTOL, atol=ATOL), (0.0,) * 4
+
+    def ours():
+        return simulate(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0,
+                        options=opts)
+
+    ours()
+    single_s, traj = best(ours, max(5 * repeats, 10))
+    result.update(single_run_ms=single_s * 1e3, nfev=traj.nfev, status=traj.status.name)
+    log(f"adaptrack simulate: {single_s * 1e3:.2f} ms/run (nfev {traj.nfev})")
+
+    rhs, z0 = hand_rhs()
+    scipy_s, sol = best(lambda: solve_ivp(rhs, (0, T_FINAL), z0, rtol=RTOL, atol=ATOL,
+                                          t_eval=T_EVAL), repeats)
+    result.update(solve_ivp_numpy_ms=scipy_s * 1e3,
+                  single_speedup_vs_solve_ivp_numpy=scipy_s / single_s,
+                  max_abs_x_difference_vs_solve_ivp=float(np.abs(sol.y[:4].T - traj.x).max()))
+    log(f"SciPy solve_ivp + NumPy RHS: {scipy_s * 1e3:.1f} ms/run (nfev {sol.nfev})")
+    try:
+        import control as ct
+    except ImportError:
+        log("python-control not installed (pip install -e '.[bench]'): that ratio is null")
+        result.update(python_control_ms=None, single_speedup_vs_python_control=None)
+    else:
+        sys_ = ct.nlsys(lambda t, z, u, params: rhs(t, z), None, inputs=0, states=len(z0),
+                        outputs=len(z0), name="ex631_closed_loop")
+        ctrl_s, _ = best(lambda: ct.input_output_response(
+            sys_, T_EVAL, 0, z0, solve_ivp_method="RK45",
+            solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL}), repeats)
+        result.update(python_control_ms=ctrl_s * 1e3, python_control_version=ct.__version__,
+                      single_speedup_vs_python_control=ctrl_s / single_s)
+        log(f"python-control: {ctrl_s * 1e3:.1f} ms/run")
+
+    rng = np.random.default_rng(631)
+    phat0s = PHAT0 * rng.uniform(0.8, 1.2, size=(batch, 2))
+
+    def run_batch(k):
+        return simulate_batch(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL,
+                              x0s=[x0] * k, phat0s=phat0s[:k], options=opts)
+
+    run_batch(2)  # compile the parallel kernel first
+    batch_s, runs = best(lambda: run_batch(batch), 2)
+    statuses: dict[str, int] = {}
+    for r in runs:
+        statuses[r.status.name] = statuses.get(r.status.name, 0) + 1
+    result.update(batch_runs=batch, batch_s=batch_s, batch_runs_per_second=batch / batch_s,
+                  batch_statuses=statuses,
+                  batch_per_run_over_single=batch_s / batch / single_s)
+    log(f"simulate_batch: {batch} runs in {batch_s:.2f} s = {batch / batch_s:.0f} runs/s "
+        f"on {result['numba_threads']} threads ({statuses})")
+    return result
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON object (only)")
+    ap.add_argument("--repeats", type=int, default=3, help="repeats of each baseline")
+    ap.add_argument("--batch", type=int, default=1000, help="runs in the batch")
+    args = ap.parse_args()
+    log = (lambda msg: print(msg, file=sys.stderr)) if args.json else print
+    result = measure(args.repeats, args.batch, log)
+    if args.json:
+        print(json.dumps(result, indent=1))
+    else:
+        for key in ("single_speedup_vs_python_control", "single_speedup_vs_solve_ivp_numpy",
+                    "batch_runs_per_second", "first_run_s", "warm_start_s"):
+            value = result[key]
+            print(f"{key}: {'n/a' if value is None else f'{value:.3g}'}")
+
+
+if __name__ == "__main__":
+    main()
