@@ -59,6 +59,16 @@ class LyapunovCheck:
         ``max_j |V(t_j)|`` (finite values only).
     slack_rule : str or None
         The formula with its numbers and where each tolerance came from.
+    form : str or None
+        What was checked: ``"V non-increasing"`` (unmodified designs, projection),
+        ``"V - r t non-increasing"`` (sigma-modification, r the rate bound (R.4) of
+        ``docs/robust.md``), either of them "while |e| >= 2 e0" (dead zone: only the
+        samples outside the zone and its transition band count), with
+        "(not implied by the proof: ...)" when the design's modification voids it.
+    rate_bound : float or None
+        ``r`` of the sigma form (None otherwise).
+    fraction_checked : float or None
+        Share of the samples that entered the check (1 without a dead zone).
     """
 
     checked: bool
@@ -70,6 +80,9 @@ class LyapunovCheck:
     atol: float | None = None
     max_abs_V: float | None = None
     slack_rule: str | None = None
+    form: str | None = None
+    rate_bound: float | None = None
+    fraction_checked: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready dict (``None`` for what was not checked).
@@ -102,8 +115,49 @@ def _tolerance(
     return float(np.max(arr)), source
 
 
+def _form(design: Any, traj: Trajectory) -> dict[str, Any] | None:
+    """The Lyapunov record a robust modification left in ``design.options`` (or None)."""
+    if design is None:
+        return None
+    options = getattr(design, "options", None)
+    mods = options.get("modifications") if isinstance(options, Mapping) else None
+    if not isinstance(mods, Mapping) or not isinstance(mods.get("lyapunov"), Mapping):
+        return None
+    rec = dict(mods["lyapunov"])
+    if rec.get("form") == "rate_bound" and rec.get("sigma") is not None:
+        # (R.4) with the run's true p (a run may simulate other values than the design's)
+        p = np.asarray(traj.true_parameters, dtype=float)
+        sig = np.asarray(rec["sigma"], dtype=float)
+        center = np.asarray(rec["center"], dtype=float)
+        if p.shape == sig.shape == center.shape:
+            rec["rate_bound"] = float(np.sum(sig * (p - center) ** 2))
+    return rec
+
+
+def _rise(W: np.ndarray, mask: np.ndarray) -> tuple[float, int | None]:
+    """Largest rise of W above its running minimum, within each run of True in mask."""
+    best, at = 0.0, None
+    idx = np.flatnonzero(mask)
+    if idx.size < 2:
+        return best, at
+    breaks = np.flatnonzero(np.diff(idx) > 1) + 1
+    for seg in np.split(idx, breaks):
+        if seg.size < 2:
+            continue
+        w = W[seg]
+        rise = w[1:] - np.minimum.accumulate(w[:-1])
+        j = int(np.argmax(rise))
+        if rise[j] > best:
+            best, at = float(rise[j]), int(seg[j + 1])
+    return best, at
+
+
 def lyapunov_check(
-    traj: Trajectory, *, rtol: float | None = None, atol: float | None = None
+    traj: Trajectory,
+    *,
+    rtol: float | None = None,
+    atol: float | None = None,
+    design: Any = None,
 ) -> LyapunovCheck:
     r"""Check that the run's Lyapunov function does not rise beyond solver noise.
 
@@ -140,6 +194,14 @@ def lyapunov_check(
         The run; ``traj.V`` is None for non-adaptive designs.
     rtol, atol : float, optional
         Solver tolerances to derive the slack from, overriding the settings.
+    design : Design, optional
+        The run's design. When it carries robust modifications
+        (``design.options["modifications"]``, ``adaptrack.synthesis.modify``), the
+        check uses what their proof gives (``docs/robust.md``): for sigma-modification
+        ``V(t) - r t`` must not rise (r from (R.4) at the run's true p); with a dead zone
+        only the samples with ``|e| >= 2 e0`` count, and rises are measured within each
+        stretch of such samples; projection keeps the plain form. Without
+        modifications (or without ``design``) the check is the plain one above.
 
     Returns
     -------
@@ -187,7 +249,20 @@ def lyapunov_check(
         f"({atol_v:g} + {rtol_v:g} * {max_abs:g}) = {slack:g}; "
         f"rtol from the {rtol_src}, atol from the {atol_src}"
     )
-    common = dict(checked=True, slack=slack, rtol=rtol_v, atol=atol_v, max_abs_V=max_abs)
+    rec = _form(design, traj)
+    rate = float(rec["rate_bound"]) if rec and rec.get("rate_bound") is not None else 0.0
+    form = "V non-increasing" if not rate else f"V - r t non-increasing, r = {rate:.6g}"
+    mask = np.ones(V.shape, dtype=bool)
+    e_min = rec.get("check_where_error_norm_at_least") if rec else None
+    if e_min is not None:
+        e = np.asarray(traj.e, dtype=float).reshape(V.size, -1)
+        mask = np.linalg.norm(e, axis=1) >= float(e_min)
+        form += f" while |e| >= {float(e_min):.6g} (outside the dead zone)"
+    if rec and not rec.get("guaranteed", True):
+        form += f" (not implied by the proof: {rec.get('reason', '')})"
+    common = dict(checked=True, slack=slack, rtol=rtol_v, atol=atol_v, max_abs_V=max_abs,
+                  form=form, rate_bound=rate if rec and rate else None,
+                  fraction_checked=float(np.mean(mask)) if V.size else 1.0)
 
     if not np.all(finite):
         j = int(np.argmin(finite))
@@ -200,12 +275,16 @@ def lyapunov_check(
         )
     if V.size < 2:
         return LyapunovCheck(max_increase=0.0, ok=True, slack_rule=rule, **common)
-    rise = V[1:] - np.minimum.accumulate(V[:-1])
-    j = int(np.argmax(rise))
-    if rise[j] > 0:
-        max_increase, t_max = float(rise[j]), float(t[j + 1])
+    if rec is None:
+        rise = V[1:] - np.minimum.accumulate(V[:-1])
+        j = int(np.argmax(rise))
+        if rise[j] > 0:
+            max_increase, t_max = float(rise[j]), float(t[j + 1])
+        else:
+            max_increase, t_max = 0.0, None
     else:
-        max_increase, t_max = 0.0, None
+        max_increase, at = _rise(V - rate * t, mask)
+        t_max = None if at is None else float(t[at])
     return LyapunovCheck(
         max_increase=max_increase,
         t_max_increase=t_max,
