@@ -212,7 +212,7 @@ def loop_rhs(t, X, p, d, hold, u_held, u_min, u_max, wk, out):
 
     wk is scratch of length N_R + 3 N_U (r, u, w, u + w).
     """
-    _rhs_into(t, X, p, d, hold, u_held, u_min, u_max, wk, out, 0)
+    _rhs_into(t, X, p, d, hold, u_held, u_min, u_max, wk, out, np.int64(0))
 
 
 @_ijit
@@ -287,7 +287,8 @@ def _initial_step(t0, y0, f0, t_bound, max_step, rtol, atol, p, d, hold, u_held,
         h0 = interval_length
     for i in range(n):
         y1[i] = y0[i] + h0 * f0[i]
-    _rhs_into(t0 + h0, y1, p, d, hold, u_held, u_min, u_max, wk, f1, 0)
+    # np.int64(0), not 0: a literal would make numba compile a second _rhs_into
+    _rhs_into(t0 + h0, y1, p, d, hold, u_held, u_min, u_max, wk, f1, np.int64(0))
     s2 = 0.0
     for i in range(n):
         sc = atol[i] + abs(y0[i]) * rtol
@@ -526,7 +527,7 @@ def integrate(t0, t_final, X0, p, d, t_eval, rtol, atol, max_step, first_step, T
         if last:
             t_end = t_final
         _control_into(t, y, d, u_min, u_max, wk, u_held)
-    _rhs_into(t, y, p, d, hold, u_held, u_min, u_max, wk, K, 0)
+    _rhs_into(t, y, p, d, hold, u_held, u_min, u_max, wk, K, np.int64(0))
     counts[C_NFEV] += 1
     g_prev = 0.0
     if not _all_finite_at(K, 0, n):
@@ -577,7 +578,7 @@ def integrate(t0, t_final, X0, p, d, t_eval, rtol, atol, max_step, first_step, T
         if last:
             t_end = t_final
         _control_into(t, y, d, u_min, u_max, wk, u_held)
-        _rhs_into(t, y, p, d, hold, u_held, u_min, u_max, wk, K, 0)
+        _rhs_into(t, y, p, d, hold, u_held, u_min, u_max, wk, K, np.int64(0))
         counts[C_NFEV] += 1
         if not _all_finite_at(K, 0, n):
             return ST_NON_FINITE, t, j, counts[C_NFEV], counts[C_NSTEPS]

@@ -164,7 +164,7 @@ def lower_kernel(spec: KernelSpec) -> RenderedKernel:
         replace[s] = sp.Symbol("t", **s.assumptions0)
     exprs = [sp.sympify(e).xreplace(replace) for e in spec.exprs]
     temps, reduced = sp.cse(
-        exprs, symbols=sp.numbered_symbols("_s"), optimizations="basic", order="canonical"
+        exprs, symbols=sp.numbered_symbols("_s"), order="canonical"
     )
     used: set[sp.Symbol] = set()
     for _, e in temps:
