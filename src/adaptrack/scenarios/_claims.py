@@ -19,6 +19,17 @@ Check kinds (``docs/scenarios.md`` has the full table)
 - ``lyapunov_ok``    ``{runs}``: every run has a Lyapunov function that did not rise.
 - ``bounded``        ``{runs, signal, below}``: every run ends OK with ``max |signal| < below``.
 - ``parameters_converge`` ``{runs, rtol}``: ``|phat_i(T) - p_i| <= rtol |p_i|`` for all i.
+- ``signal_vanishes`` ``{runs, signal, below, settle?, shrink?}``: a signal derived from
+  the run's states (``epsilon``, ``xi`` of Algorithm IV, ``phat_dot``, ``e``, or
+  ``c:<controller state>``; its Euclidean norm |s(t)|) is small once adaptation has ended.
+  The window is the last 20 % of the run, ``[T - 0.2 D, T]``; with ``settle`` it starts
+  no earlier than t_a, the first grid time after which ``|phat'(t)| < settle`` for good
+  ("adaptation has ended", measured; phat' by differences on the output grid), i.e.
+  ``[max(T - 0.2 D, t_a), T]``. Holds when every run ends OK, ``max |s|`` over the
+  window is ``< below`` and, with ``shrink``, at most ``shrink`` times ``max |s|`` over
+  the whole run. A run whose adaptation does not end (or whose window has < 2 samples,
+  or that lacks the signal) makes the verdict "ambiguous": the claim's premise is not
+  reached in the run.
 - ``all_of``         ``{checks = [...]}``: every sub-check holds.
 - ``manual``         ``{reason, runs?}``: not decidable by numbers; "ambiguous".
 
@@ -35,14 +46,21 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+import numpy as np
+
 from ._schema import MISSING, Fields
 
-__all__ = ["HOLDS", "NOT_HOLDS", "UNCLEAR", "ClaimSpec", "ClaimVerdict", "evaluate_claim",
-           "parse_claim"]
+__all__ = ["HOLDS", "NOT_HOLDS", "STATE_SIGNALS", "UNCLEAR", "ClaimSpec", "ClaimVerdict",
+           "adaptation_end", "evaluate_claim", "parse_claim"]
 
 HOLDS, NOT_HOLDS, UNCLEAR = "holds", "does not hold", "ambiguous"
 _ID = re.compile(r"^[A-Za-z0-9_.-]+$")
 _SIGNALS = ("x", "u", "phat", "e", "y")
+#: signals derived from a run's states that ``signal_vanishes`` reads (``RunLike.signal``),
+#: besides ``c:<controller state name>``
+STATE_SIGNALS = ("epsilon", "xi", "phat_dot", "e")
+#: fraction of the run that forms the default window of ``signal_vanishes`` (as the metrics)
+_TAIL = 0.2
 # kind -> (required keys, optional keys)
 _KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "metric_below": (("runs", "metric", "below"), ()),
@@ -53,6 +71,7 @@ _KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "lyapunov_ok": (("runs",), ()),
     "bounded": (("runs", "signal", "below"), ()),
     "parameters_converge": (("runs", "rtol"), ()),
+    "signal_vanishes": (("runs", "signal", "below"), ("settle", "shrink")),
     "all_of": (("checks",), ()),
     "manual": (("reason",), ("runs",)),
 }
@@ -70,6 +89,10 @@ class RunLike(Protocol):
 
     def value(self, name: str) -> float | None: ...
 
+    def signal(self, name: str) -> tuple[Any, Any] | None:
+        """``(t, |s(t)|)`` of a derived signal (``STATE_SIGNALS``, ``c:<name>``) or None."""
+        ...
+
 
 @dataclass(frozen=True, kw_only=True)
 class Check:
@@ -83,6 +106,7 @@ class Check:
     metric: str = ""
     threshold: float | None = None
     extra: float | None = None
+    settle: float | None = None
     signal: str = ""
     reason: str = ""
     checks: tuple[Check, ...] = ()
@@ -212,6 +236,17 @@ def _parse_check(f: Fields, labels: set[str], groups: Mapping[str, list[str]],
         kw["signal"], kw["threshold"] = signal, f.number("below", positive=True)
     elif kind == "parameters_converge":
         kw["threshold"] = f.number("rtol", positive=True)
+    elif kind == "signal_vanishes":
+        signal = f.string("signal")
+        if not isinstance(signal, str) or not (
+                signal in STATE_SIGNALS or (signal.startswith("c:") and len(signal) > 2)):
+            f.fail(f"must be one of {', '.join(STATE_SIGNALS)} or c:<controller state name>; "
+                   f"got {signal!r}", key="signal")
+        kw["signal"], kw["threshold"] = signal, f.number("below", positive=True)
+        if "settle" in f.data:
+            kw["settle"] = f.number("settle", positive=True)
+        if "shrink" in f.data:
+            kw["extra"] = f.number("shrink", positive=True)
     elif kind == "manual":
         kw["reason"] = f.string("reason")
     elif kind == "all_of":
@@ -262,10 +297,12 @@ def _evaluate(c: Check, runs: Mapping[str, RunLike]) -> tuple[str, str, dict[str
         above = c.kind == "metric_above"
         rel = ">" if above else "<"
         parts = [f"{lab}: {c.metric} = {_g(v)}{_status(runs[lab])}" for lab, v in vals.items()]
-        if any(v is None for v in vals.values()):
+        # a run that stopped early decides by the rule (below: fails; above: counts as
+        # above) even where its metric is undefined (e.g. no tail: it stopped at t = 0+)
+        if any(v is None and runs[lab].ok for lab, v in vals.items()):
             return UNCLEAR, "; ".join(parts) + " (a value is undefined)", values
         if above:
-            ok = all(v > c.threshold or not runs[lab].ok for lab, v in vals.items())
+            ok = all(not runs[lab].ok or v > c.threshold for lab, v in vals.items())
         else:
             ok = all(r.ok for r in sel) and all(v < c.threshold for v in vals.values())
         if c.kind == "converges" and c.extra is not None:
@@ -323,6 +360,8 @@ def _evaluate(c: Check, runs: Mapping[str, RunLike]) -> tuple[str, str, dict[str
         ok = all(r.ok for r in sel) and all(v <= c.threshold for v in vals.values())
         return (HOLDS if ok else NOT_HOLDS), summary + f"; required <= {c.threshold:g}", {
             "max_rel_parameter_error": vals}
+    if c.kind == "signal_vanishes":
+        return _signal_vanishes(c, sel, runs)
     if c.kind == "all_of":
         results = [_evaluate(s, runs) for s in c.checks]
         verdicts = [v for v, _, _ in results]
@@ -343,6 +382,82 @@ def _evaluate(c: Check, runs: Mapping[str, RunLike]) -> tuple[str, str, dict[str
     shown = "; ".join(f"{lab}: phat(T) = {_list(v['final_phat'])} (true {_list(v['true_p'])})"
                       f"{_status(runs[lab])}" for lab, v in values.items())
     return UNCLEAR, f"not decided by numbers: {c.reason}" + (f"; {shown}" if shown else ""), values
+
+
+def adaptation_end(t: np.ndarray, rate: np.ndarray, settle: float) -> float | None:
+    """First grid time after which ``rate < settle`` at every later sample (None: never)."""
+    above = np.flatnonzero(~(rate < settle))  # NaN counts as not settled
+    if above.size == 0:
+        return float(t[0])
+    j = int(above[-1]) + 1
+    return float(t[j]) if j < t.size else None
+
+
+def _window(run: RunLike, c: Check, t: np.ndarray) -> tuple[float | None, str]:
+    """Start of the window of ``signal_vanishes`` and, when undefined, why."""
+    tail = float(t[-1] - _TAIL * (t[-1] - t[0]))
+    if c.settle is None:
+        return tail, ""
+    rate = run.signal("phat_dot")
+    if rate is None:
+        return None, "the run has no estimates (phat'), so adaptation cannot end"
+    t_a = adaptation_end(np.asarray(rate[0], dtype=float), np.asarray(rate[1], dtype=float),
+                         c.settle)
+    if t_a is None:
+        return None, f"|phat'| >= {c.settle:g} at the end: adaptation has not ended"
+    return max(tail, t_a), ""
+
+
+def _signal_vanishes(c: Check, sel: list[RunLike], runs: Mapping[str, RunLike]
+                     ) -> tuple[str, str, dict[str, Any]]:
+    per: dict[str, dict[str, Any]] = {}
+    parts, undefined, failed = [], False, False
+    for r in sel:
+        sig = r.signal(c.signal)
+        rec: dict[str, Any] = {"status": r.status, "adaptation_end": None,
+                               "window_start": None, "window_max": None, "run_max": None,
+                               "ratio": None}
+        per[r.label] = rec
+        why = ""
+        if sig is None:
+            why = f"the run has no signal {c.signal!r}"
+        else:
+            t, v = np.asarray(sig[0], dtype=float), np.asarray(sig[1], dtype=float)
+            t_a, why = _window(r, c, t)
+            if c.settle is not None and r.signal("phat_dot") is not None:
+                rate = r.signal("phat_dot")
+                rec["adaptation_end"] = adaptation_end(np.asarray(rate[0], dtype=float),
+                                                       np.asarray(rate[1], dtype=float),
+                                                       c.settle)
+            if t_a is not None:
+                inside = v[t >= t_a]
+                if inside.size < 2:
+                    why = f"the window [{t_a:.4g}, {t[-1]:.4g}] holds < 2 samples"
+                else:
+                    rec["window_start"] = t_a
+                    rec["window_max"] = float(np.max(inside))
+                    rec["run_max"] = float(np.max(v))
+                    rec["ratio"] = rec["window_max"] / max(rec["run_max"], 1e-300)
+        if not r.ok:
+            failed = True
+        if why:
+            undefined = True
+            parts.append(f"{r.label}: undefined ({why}){_status(r)}")
+            continue
+        ok = rec["window_max"] < c.threshold and (c.extra is None or rec["ratio"] <= c.extra)
+        failed = failed or not ok
+        ended = (f"adaptation ended at t = {rec['adaptation_end']:.4g}, "
+                 if rec["adaptation_end"] is not None else "")
+        parts.append(f"{r.label}: {ended}max |{c.signal}| on [{rec['window_start']:.4g}, T] = "
+                     f"{rec['window_max']:.3g} (whole run {rec['run_max']:.3g}, ratio "
+                     f"{rec['ratio']:.3g}){_status(r)}")
+    need = f"required < {c.threshold:g}" + (
+        f" and ratio <= {c.extra:g}" if c.extra is not None else "")
+    window = ("window: last 20 % of the run" + (
+        f", from when |phat'| < {c.settle:g} for good" if c.settle is not None else ""))
+    summary = "; ".join(parts) + f"; {need}; {window}"
+    verdict = NOT_HOLDS if failed else (UNCLEAR if undefined else HOLDS)
+    return verdict, summary, {c.signal: per}
 
 
 def _list(values: Any) -> str:

@@ -22,7 +22,7 @@ _GAIN_KEYS = ("poles", "coefficients", "gains")
 _ROBUST_KEYS = ("projection", "sigma", "dead_zone")
 #: keys passed to synthesis as written (TOML numbers, lists, tables); synthesis
 #: validates them and its one-line OptionsError names the key
-_PASS_THROUGH = (*_ROBUST_KEYS, "zero_dynamics_feedback", "algorithm")
+_PASS_THROUGH = (*_ROBUST_KEYS, "zero_dynamics_feedback", "algorithm", "filter_init")
 #: method -> option keys a ``[[design]]`` table may give (besides label and method)
 METHODS: dict[str, tuple[str, ...]] = {
     "exact": _GAIN_KEYS,
@@ -31,7 +31,7 @@ METHODS: dict[str, tuple[str, ...]] = {
     "pole_placement": (*_GAIN_KEYS, "Gamma", "Q2", "phat0", *_ROBUST_KEYS),
     "input_output": (*_GAIN_KEYS, "Gamma", "P0", "a0", "phat0", "zero_dynamics_feedback",
                      "algorithm", "Q2", *_ROBUST_KEYS),
-    "augmented_error": (*_GAIN_KEYS, "Gamma", "phat0", *_ROBUST_KEYS),
+    "augmented_error": (*_GAIN_KEYS, "Gamma", "phat0", "filter_init", *_ROBUST_KEYS),
 }
 #: the adaptive methods and the option that holds their initial estimates
 _ADAPTIVE = ("mrac", "pole_placement", "input_output", "augmented_error")

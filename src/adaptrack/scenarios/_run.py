@@ -15,10 +15,11 @@ from .._errors import AdaptrackError
 from ..analysis import LyapunovCheck, Metrics, lyapunov_check, metrics
 from ._claims import ClaimVerdict, evaluate_claim
 from ._config import Scenario
-from ._designs import DesignSpec
+from ._designs import METHODS, DesignSpec
 from ._schema import ScenarioError
 
-__all__ = ["TAIL_FRACTION", "RunResult", "ScenarioResult", "SensitivityPoint", "run_scenario"]
+__all__ = ["FILTER_INITS", "TAIL_FRACTION", "RunResult", "ScenarioResult",
+           "SensitivityPoint", "run_scenario", "run_signal"]
 
 #: Fraction of the run that forms the "tail" of every tail metric (the last 20 %).
 TAIL_FRACTION = 0.2
@@ -33,8 +34,11 @@ class RunResult:
     ``value(name)`` reads any number a claim check may use: the fields of
     :class:`~adaptrack.analysis.Metrics`, the ``extra`` metrics (per error
     component ``rms_e2_tail``, ``max_abs_e2_tail``, ...; ``max_abs_x``,
-    ``max_abs_phat``, ``max_rel_parameter_error``) and ``lyapunov_ok``,
-    ``lyapunov_max_increase``, ``lyapunov_slack``.
+    ``max_abs_phat``, ``max_rel_parameter_error``; for Algorithm IV runs
+    ``max_abs_epsilon``, ``max_abs_epsilon_tail``, ``max_abs_xi``, ``max_abs_xi_tail``,
+    None for other methods) and ``lyapunov_ok``, ``lyapunov_max_increase``,
+    ``lyapunov_slack``. ``signal(name)`` gives ``(t, |s(t)|)`` of a signal derived from
+    the states (:func:`run_signal`), which the ``signal_vanishes`` claims read.
     """
 
     spec: DesignSpec
@@ -75,6 +79,10 @@ class RunResult:
     def known(self) -> list[str]:
         return [*Metrics.__dataclass_fields__, *self.extra, "lyapunov_ok",
                 "lyapunov_max_increase", "lyapunov_slack"]
+
+    def signal(self, name: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(t, |signal(t)|)`` of a signal derived from the run (see :func:`run_signal`)."""
+        return run_signal(self.trajectory, name)
 
     def metrics_record(self) -> dict[str, Any]:
         """The run's record of ``metrics.json`` (the documented contract, exactly)."""
@@ -163,10 +171,28 @@ def _synthesize(scenario: Scenario, spec: DesignSpec, analysis: Any) -> Any:
         "input_output": input_output,
         "augmented_error": augmented_error,
     }[spec.method]
+    options = dict(spec.options)
+    options.pop("filter_init", None)  # not a synthesis option: it sets c0 (simulate_design)
     try:
-        return factory(scenario.plant, analysis=analysis, **spec.options)
+        return factory(scenario.plant, analysis=analysis, **options)
     except AdaptrackError as exc:
         raise ScenarioError(f"design {spec.label!r}: {exc}", source=_where(scenario)) from None
+
+
+#: ``filter_init`` of an augmented_error design: the initial value of the filter s
+FILTER_INITS = ("zero", "error")
+
+
+def _filter_init(scenario: Scenario, spec: DesignSpec) -> str:
+    """``"zero"`` (s(0) = 0, the Design's controller_init) or ``"error"`` (s(0) = e(0))."""
+    value = spec.options.get("filter_init", "zero")
+    if value not in FILTER_INITS:
+        raise ScenarioError(
+            f"design {spec.label!r}: filter_init must be 'error' (the thesis's s(0) = e(0), "
+            f"(4.3.10)-(4.3.11)) or 'zero' (s(0) = 0, the default); got {value!r}",
+            source=_where(scenario),
+        )
+    return value
 
 
 def _where(scenario: Scenario) -> str:
@@ -184,8 +210,53 @@ def kernel_key(design: Any, trajectory: Any = None) -> str:
     return hashlib.sha256(design.content_key().encode()).hexdigest()[:20]
 
 
+def run_signal(traj: Any, name: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(t, |s(t)|)`` (Euclidean norm over components) of a signal derived from a run.
+
+    ``epsilon`` and ``xi``: the augmented error (4.3.12) and the prediction error (4.3.17)
+    of an ``augmented_error`` run, ``Sigma phat - w`` and ``e - s + eta - epsilon`` from
+    the saved controller states (:func:`~adaptrack.synthesis._augmented_error.
+    augmented_error_signals`); ``phat_dot``: the rate of the estimates, by second-order
+    differences on the output grid (``numpy.gradient``); ``e``: the tracking error vector;
+    ``c:<name>``: one controller state, by the name in ``traj.controller_names``.
+    None when the run does not have the signal (e.g. epsilon of an mrac run).
+    """
+    from ..synthesis._augmented_error import augmented_error_signals
+
+    t = np.asarray(traj.t, dtype=float)
+    e = np.asarray(traj.e, dtype=float).reshape(t.size, -1)
+    c = np.asarray(traj.c, dtype=float).reshape(t.size, -1)
+    phat = np.asarray(traj.phat, dtype=float).reshape(t.size, -1)
+    if name in ("epsilon", "xi"):
+        q = phat.shape[1]
+        if traj.design != "augmented_error" or c.shape[1] != q + e.shape[1] * q + 3 * e.shape[1]:
+            return None
+        eps, xi = augmented_error_signals(c, e, q)
+        return t, np.linalg.norm(eps if name == "epsilon" else xi, axis=1)
+    if name == "phat_dot":
+        if phat.shape[1] == 0 or t.size < 2:
+            return None
+        return t, np.linalg.norm(np.gradient(phat, t, axis=0), axis=1)
+    if name == "e":
+        return t, np.linalg.norm(e, axis=1)
+    if name.startswith("c:"):
+        names = list(traj.controller_names)
+        if name[2:] not in names:
+            return None
+        return t, np.abs(c[:, names.index(name[2:])])
+    return None
+
+
+def _tail_max(t: np.ndarray, v: np.ndarray) -> float:
+    return float(np.max(v[t >= t[-1] - TAIL_FRACTION * (t[-1] - t[0])]))
+
+
 def _extra(traj: Any, m: Metrics) -> dict[str, Any]:
     out: dict[str, Any] = {}
+    for name in ("epsilon", "xi"):
+        sig = run_signal(traj, name)
+        out[f"max_abs_{name}"] = float(np.max(sig[1])) if sig and sig[1].size else None
+        out[f"max_abs_{name}_tail"] = _tail_max(*sig) if sig and sig[1].size else None
     e = np.asarray(traj.e, dtype=float)
     for i in range(1, e.shape[1] if e.ndim == 2 else 0):
         mi = metrics(dataclasses.replace(traj, e=e[:, i:i + 1]), tail_fraction=TAIL_FRACTION)
@@ -213,13 +284,20 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
     design = _synthesize(scenario, spec, analysis)
     t_eval = np.linspace(0.0, sim.t_final, sim.n_points)
     opts = {k: tuple(v) if isinstance(v, list) else v for k, v in sim.options().items()}
+    reference, x0 = _references(scenario), np.asarray(sim.x0, dtype=float)
+    c0 = None
+    if spec.method == "augmented_error" and _filter_init(scenario, spec) == "error":
+        from ..synthesis import augmented_error_initial_state
+
+        c0 = augmented_error_initial_state(design, x0, reference)
     try:
         traj = simulate(
             design,
-            reference=_references(scenario),
+            reference=reference,
             t_final=sim.t_final,
             t_eval=t_eval,
-            x0=np.asarray(sim.x0, dtype=float),
+            x0=x0,
+            c0=c0,
             options=SimOptions(**opts),
             label=spec.label,
             backend=sim.backend,
@@ -234,7 +312,7 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
         trajectory=traj,
         metrics=m,
         extra=_extra(traj, m),
-        lyapunov=lyapunov_check(traj),
+        lyapunov=lyapunov_check(traj, design=design),
         seconds=time.perf_counter() - t0,
         kernel_key=kernel_key(design, traj),
     )
@@ -258,7 +336,9 @@ def _sweep(scenario: Scenario, runs: dict[str, RunResult], analysis: Any,
     out = []
     for gamma in sens.Gamma:
         for scale in sens.P0_scale:
-            opts = dict(base.options, Gamma=gamma, P0=_scaled(base.options.get("P0"), scale))
+            opts = dict(base.options, Gamma=gamma)
+            if "P0" in METHODS[base.method]:  # methods without P1(0) (augmented_error, ...)
+                opts["P0"] = _scaled(base.options.get("P0"), scale)
             spec = dataclasses.replace(base, options=opts,
                                        label=f"{base.label} Gamma={gamma:g} P0x{scale:g}")
             run = simulate_design(scenario, spec, analysis)

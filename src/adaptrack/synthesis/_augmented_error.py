@@ -1,6 +1,9 @@
-r"""Algorithm IV: augmented-error adaptive control (§4.3, Theorem 4.3.1), SISO, r = n.
+r"""Algorithm IV: augmented-error adaptive control (§4.3-4.4, Theorems 4.3.1 and 4.4.1).
 
-Control law (3.3.11) with the estimates phat (the shared :func:`tracking_law`), and the
+Square plants (m inputs, m outputs, m <= 2) of full (vector) relative degree, total = n:
+SISO (§4.3) and multi-input (§4.4). Control law (3.3.11), or (3.7.8)
+``u = S_hat^{-1} (v - alpha_hat)`` for m = 2, with the estimates phat (the shared
+:func:`tracking_law`; A1 block companion, one block per output, (3.7.13)), and the
 error model of Algorithm I (MATH.md, (3.3.20)):
 
     e' = A1 e + Y_x ptilde + Y_p ptilde',   ptilde = p - phat,  ptilde' = -phat'.
@@ -47,7 +50,18 @@ Initial state of s. The Design has a fixed ``controller_init``, made before x0 a
 reference are known; it uses s(0) = 0, so m(0) = e(0) and xi = Sigma ptilde + e^{A1 t} e(0)
 (an exponentially decaying perturbation, covered by V above). For the thesis's algorithm
 exactly (s(0) = e(0), xi = Sigma ptilde for all t), pass
-``c0 = augmented_error_initial_state(design, x0, reference)`` to ``simulate``.
+``c0 = augmented_error_initial_state(design, x0, reference)`` to ``simulate`` (a
+scenario's ``filter_init = "error"`` does this).
+
+Multi-input (§4.4). (4.4.2)-(4.4.7) are (4.3.19)-(4.3.23) with the stacked error, so the
+same filters and the same normalized law are used, with N = n = sum of the relative
+degrees. Y_x may then contain u (a parameter in g gives psi0 u, (3.3.12)): Sigma' reads
+the applied u, which the Design contract allows in ``controller_rhs``. (4.4.4) as printed
+ends in ``H_t(Y_xm) Omega_hat'``; it is ``H_t(Y_xm) Omega_tilde``, the analogue of
+(4.3.18) (erratum A1).
+
+Signals. :func:`augmented_error_signals` recomputes epsilon and xi from saved
+controller states (the scenario claims ``signal_vanishes`` read them).
 """
 
 from __future__ import annotations
@@ -70,7 +84,7 @@ from ._options import (
 )
 from ._reference_model import lyapunov_solution
 
-__all__ = ["augmented_error", "augmented_error_initial_state"]
+__all__ = ["augmented_error", "augmented_error_initial_state", "augmented_error_signals"]
 
 _METHOD = "augmented_error"
 _ALLOWED = ("poles", "coefficients", "gains", "Gamma", "phat0", "analysis")
@@ -104,7 +118,8 @@ def augmented_error(
     Parameters
     ----------
     plant
-        SISO plant of relative degree n with at most two unknown parameters.
+        Square plant (1 or 2 inputs) of full (vector) relative degree n, with at most two
+        unknown parameters.
     poles, coefficients, gains
         Exactly one (convention of :func:`companion_gains`).
     Gamma
@@ -132,7 +147,7 @@ def augmented_error(
     OptionsError
         Unknown keyword, Gamma missing or not SPD, phat0 of the wrong size, invalid gains.
     SynthesisError
-        Relative degree undefined or below n, not SISO, no parameters, or q > 2.
+        Relative degree undefined or below n, not square, no parameters, or q > 2.
 
     Examples
     --------
@@ -164,16 +179,16 @@ def augmented_error(
     )
     raise_problems(problems, _METHOD)
     lin = linearization(plant, analysis, _METHOD)
-    if model.n_inputs != 1 or len(lin.degrees) != 1:
+    if model.n_inputs != len(lin.degrees):
         raise SynthesisError(
-            f"{_METHOD}: {model.name} has {model.n_inputs} inputs; Algorithm IV is "
-            "implemented for SISO plants (section 4.3)"
+            f"{_METHOD}: {model.name} has {model.n_inputs} inputs and {len(lin.degrees)} "
+            "outputs; Algorithm IV needs a square plant (sections 4.3-4.4)"
         )
     n = lin.size
     if not lin.full_degree:
         raise SynthesisError(
-            f"{_METHOD}: {model.name} has relative degree {n} < n = {model.n_states}; "
-            "Algorithm IV needs relative degree n"
+            f"{_METHOD}: {model.name} has (total) relative degree {n} < n = "
+            f"{model.n_states}; Algorithm IV needs relative degree n (no zero dynamics)"
         )
     per_output = gains_for(lin, _METHOD, poles=poles, coefficients=coefficients, gains=gains)
     namer = Namer(set(lin.taken))
@@ -247,7 +262,7 @@ def augmented_error(
         A1=law.A1,
         options=options,
         description=(
-            "Algorithm IV (augmented error, section 4.3): filters Sigma, w, eta, s; "
+            "Algorithm IV (augmented error, sections 4.3-4.4): filters Sigma, w, eta, s; "
             "epsilon = Sigma phat - w, xi = e - s + eta - epsilon = Sigma ptilde + m; "
             "phat' = Gamma (I + Sigma^T Sigma)^{-1} Sigma^T xi; "
             "V = ptilde^T Gamma^{-1} ptilde + 2 m^T P m, V' <= -xi^T M xi - |m|^2. "
@@ -304,3 +319,53 @@ def augmented_error_initial_state(
     n = e0.size
     c[-n:] = e0
     return c
+
+
+def augmented_error_signals(c: Any, e: Any, q: int) -> tuple[np.ndarray, np.ndarray]:
+    """epsilon (4.3.12) and xi (4.3.17) from controller states and tracking errors.
+
+    With the layout of :func:`augmented_error` (``c = (phat (q), Sigma (N x q,
+    row-major), w (N), eta (N), s (N))``, N = len(e)):
+
+        epsilon = Sigma phat - w,      xi = e - s + eta - epsilon.
+
+    Parameters
+    ----------
+    c
+        Controller states, shape ``(..., q + N q + 3 N)`` (a Trajectory's ``c``).
+    e
+        Tracking errors, shape ``(..., N)`` (a Trajectory's ``e``).
+    q
+        Number of unknown parameters.
+
+    Returns
+    -------
+    (epsilon, xi)
+        Two arrays of shape ``(..., N)``.
+
+    Raises
+    ------
+    ValueError
+        When the width of ``c`` is not ``q + N q + 3 N``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> c = np.array([2.0, 0.5, 0.1, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0])  # q = 1, N = 2
+    >>> eps, xi = augmented_error_signals(c, np.zeros(2), 1)
+    >>> eps.tolist()  # Sigma phat - w = (1.0 - 0.3, 0.2 - 0.0)
+    [0.7, 0.2]
+    """
+    c, e = np.asarray(c, dtype=float), np.asarray(e, dtype=float)
+    N = e.shape[-1]
+    if c.shape[-1] != q + N * q + 3 * N:
+        raise ValueError(
+            f"augmented_error_signals: c has {c.shape[-1]} columns; the layout of "
+            f"augmented_error with q = {q}, N = {N} has q + N q + 3 N = {q + N * q + 3 * N}"
+        )
+    ph = c[..., :q]
+    Sig = c[..., q : q + N * q].reshape(*c.shape[:-1], N, q)
+    at = q + N * q
+    w, eta, s = c[..., at : at + N], c[..., at + N : at + 2 * N], c[..., at + 2 * N :]
+    eps = np.einsum("...ij,...j->...i", Sig, ph) - w
+    return eps, e - s + eta - eps
