@@ -15,10 +15,11 @@ reason; it never raises.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from collections import OrderedDict
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
@@ -732,6 +733,31 @@ def simulate(
     )
 
 
+@contextlib.contextmanager
+def _small_pages() -> Iterator[None]:
+    """Allocate the batch's output blocks without NumPy's transparent-huge-page advice.
+
+    NumPy advises huge pages for arrays over 4 MB; where the kernel then compacts
+    memory synchronously on the first touch (the 2-core VM of benchmarks/run.py),
+    faulting in a 1000-run block (~270 MB) cost ~0.3 s of a ~1 s batch, against
+    ~0.05 s with ordinary pages. The switch is NumPy-private: without it, nothing
+    changes.
+    """
+    try:
+        from numpy._core import multiarray as _ma  # NumPy >= 2
+    except ImportError:  # pragma: no cover - NumPy 1.x
+        from numpy.core import multiarray as _ma
+    switch = getattr(_ma, "_set_madvise_hugepage", None)
+    if switch is None:  # pragma: no cover
+        yield
+        return
+    previous = switch(False)
+    try:
+        yield
+    finally:
+        switch(previous)
+
+
 def _rows(value: Any, width: int, what: str, problems: list[str]) -> np.ndarray | None:
     arr = _vector(value, width, what, problems)
     if arr is None:
@@ -829,13 +855,14 @@ def simulate_batch(
     nt = setup.t_eval.size
     # np.empty: the kernel writes every row a run reaches (only those are read), and
     # the pages are first touched by the worker threads, not here
-    X_outs = np.empty((N, nt, k.n_closed_loop))
-    U_outs = np.empty((N, nt, k.n_inputs))
-    Rs = np.empty((N, nt, k.n_reference))
-    Ys = np.empty((N, nt, k.n_outputs))
-    Es = np.empty((N, nt, k.n_error))
-    Vs = np.empty((N, nt))
-    Gs = np.empty((N, nt))
+    with _small_pages():
+        X_outs = np.empty((N, nt, k.n_closed_loop))
+        U_outs = np.empty((N, nt, k.n_inputs))
+        Rs = np.empty((N, nt, k.n_reference))
+        Ys = np.empty((N, nt, k.n_outputs))
+        Es = np.empty((N, nt, k.n_error))
+        Vs = np.empty((N, nt))
+        Gs = np.empty((N, nt))
     X_lasts = np.empty((N, k.n_closed_loop))
     auxs = np.zeros((N, 4))
     infos = np.zeros((N, 4), dtype=np.int64)
