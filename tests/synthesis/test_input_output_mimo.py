@@ -237,6 +237,8 @@ def test_diverging_zero_dynamics_stop_on_the_state_bound():
     assert t_escape - 1e-9 <= tr.t_stop < t_escape + 1e-3
     assert np.abs(tr.x[:, :3]).max() < 1e-8  # the linearized part stayed at 0
     assert np.argmax(np.abs(tr.x[-1])) == 3  # it is the zero-dynamics state that diverged
+    # and the reason says so
+    assert "largest: x4" in tr.reason and "the zero dynamics diverged" in tr.reason, tr.reason
 
 
 def test_mimo_refusals(plant):

@@ -427,12 +427,30 @@ def _initial(design, plant, x0, c0, phat0, problems) -> np.ndarray | None:
     return _kernel_array(np.concatenate([x, c]))
 
 
-def _reason(status: Status, t_stop: float, aux: np.ndarray, options: SimOptions) -> str:
+def _largest_watched(design: Design, names: dict[str, Any], X_last: np.ndarray) -> str:
+    """Which watched entry (plant state or estimate) is largest at the stop, as words."""
+    n = len(names["states"])
+    lo, hi = design.estimate_slice
+    watched = [(abs(float(X_last[i])), names["states"][i]) for i in range(n)]
+    watched += [(abs(float(X_last[n + j])), names["controller"][j]) for j in range(lo, hi)]
+    if not watched:
+        return ""
+    value, name = max(watched)
+    text = f" (largest: {name} = {value:.3g}"
+    z2 = (design.options.get("zero_dynamics") or {}).get("z2", ())
+    if name in z2:
+        text += ", a zero-dynamics coordinate z2: the zero dynamics diverged"
+    return text + ")"
+
+
+def _reason(status: Status, t_stop: float, aux: np.ndarray, options: SimOptions,
+            where: str = "") -> str:
     h, value, previous, t_old = (float(v) for v in aux[:4])
     if status == Status.OK:
         return ""
     if status == Status.STATE_BOUND:
-        return f"state norm {value:.3g} exceeded bound {options.state_bound:g} at t = {t_stop:.9g}"
+        return (f"state norm {value:.3g} exceeded bound {options.state_bound:g} at "
+                f"t = {t_stop:.9g}{where}")
     if status == Status.SINGULAR:
         if abs(value) < options.guard_min:
             return (
@@ -498,6 +516,7 @@ def _trajectory(
     n_filled: int,
     nfev: int,
     nsteps: int,
+    X_last: np.ndarray,
     signals: tuple[np.ndarray, ...] | None = None,
 ) -> Trajectory:
     """The Trajectory of one run; ``signals`` = (R, Y, E, V, G) if already evaluated."""
@@ -552,7 +571,9 @@ def _trajectory(
         V=V if k.has_lyapunov else None,
         guard=G,
         status=status,
-        reason=_reason(status, t_stop, aux, options),
+        reason=_reason(status, t_stop, aux, options,
+                       _largest_watched(design, names, X_last)
+                       if status == Status.STATE_BOUND else ""),
         t_stop=t_stop,
         state_names=names["states"],
         input_names=names["inputs"],
@@ -730,6 +751,7 @@ def simulate(
         n_filled,
         nfev,
         nsteps,
+        X_last,
     )
 
 
@@ -906,6 +928,7 @@ def simulate_batch(
             infos[i, 1],
             infos[i, 2],
             infos[i, 3],
+            X_lasts[i],
             (Rs[i], Ys[i], Es[i], Vs[i], Gs[i]),
         )
         for i in range(N)
