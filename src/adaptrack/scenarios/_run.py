@@ -251,6 +251,15 @@ def _tail_max(t: np.ndarray, v: np.ndarray) -> float:
     return float(np.max(v[t >= t[-1] - TAIL_FRACTION * (t[-1] - t[0])]))
 
 
+def _tail_sign_changes(t: np.ndarray, v: np.ndarray) -> int | None:
+    """How often v changes sign in the tail window (exact zeros skipped): "oscillating"."""
+    if not v.size:
+        return None
+    w = v[t >= t[-1] - TAIL_FRACTION * (t[-1] - t[0])]
+    w = w[w != 0]
+    return int(np.count_nonzero(np.signbit(w[1:]) != np.signbit(w[:-1])))
+
+
 def _extra(traj: Any, m: Metrics) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in ("epsilon", "xi"):
@@ -265,6 +274,13 @@ def _extra(traj: Any, m: Metrics) -> dict[str, Any]:
     for name in ("x", "u", "phat", "e", "y"):
         arr = np.asarray(getattr(traj, name), dtype=float)
         out[f"max_abs_{name}"] = float(np.max(np.abs(arr))) if arr.size else None
+    t = np.asarray(traj.t, dtype=float)
+    x = np.asarray(traj.x, dtype=float)
+    if t.size and x.size:
+        out["max_abs_x_tail"] = _tail_max(t, np.max(np.abs(x.reshape(t.size, -1)), axis=1))
+        out["e1_tail_sign_changes"] = _tail_sign_changes(t, e[:, 0] if e.ndim == 2 else e)
+    else:
+        out["max_abs_x_tail"] = out["e1_tail_sign_changes"] = None
     p, ph = np.asarray(m.true_p), np.asarray(m.final_phat)
     if ph.size and ph.size == p.size:
         out["max_rel_parameter_error"] = float(np.max(np.abs(ph - p) / np.maximum(np.abs(p),
