@@ -11,14 +11,20 @@ Figures (ratios are measured in this process, against baselines run here):
 
 - ``single_speedup_vs_python_control``: python-control ``nlsys`` +
   ``input_output_response`` (RK45, hand-written NumPy RHS) time over adaptrack's
-  ``simulate`` time, each the minimum over repeats;
+  ``simulate`` time after compilation, each the minimum over repeats, with the
+  specialized engine (``SimOptions(engine="specialized")``: the step loop compiled
+  for the design); ``*_generic`` is the default engine (one compiled step loop
+  for every design, the design's functions by pointer);
 - ``single_speedup_vs_solve_ivp_numpy``: the same with SciPy ``solve_ivp``;
 - ``batch_runs_per_second``: ``simulate_batch`` of ``--batch`` runs with random
   phat(0) (uniform +-20 % around (12, 2)), on NUMBA_NUM_THREADS threads (default:
   the machine's cores);
-- ``first_run_s``: a fresh process with an empty kernel cache, from after the
-  imports to the end of the first run: load the model, analyse, synthesise,
-  generate and compile the kernels, integrate;
+- ``first_run_s``: a fresh process, a design never compiled before, from after
+  the imports to the end of the first run (load the model, analyse, synthesise,
+  generate and compile the design's kernels, integrate), default engine; the
+  machine has run adaptrack before (the generic step loop, compiled once per
+  machine, is in the cache: a first process compiled another design);
+  ``first_run_cold_machine_s`` is that first process, on an empty cache;
 - ``warm_start_s``: a second fresh process on that (now warm) cache, from after
   the imports until the integrator has taken its first step (a run to
   t = 1e-3); ``*_with_imports_s`` add the interpreter start and the imports
@@ -62,7 +68,7 @@ from adaptrack.synthesis import mrac, sinusoid
 t0 = time.perf_counter()
 plant = load_model("ex6_3_1")
 design = mrac(plant, poles=(-10.0,) * 4, Gamma={gamma}, P0={p0}, a0={a0},
-              phat0=(12.0, 2.0), analysis=analyze(plant))
+              phat0=(12.0, 2.0), analysis=analyze(plant), variant=sys.argv[3])
 tr = simulate(design, reference=sinusoid(1.0, 8.0), t_final={t_final}, x0=(0, 0, 0, 0),
               options=SimOptions(rtol={rtol}, atol={atol}), cache_dir=sys.argv[1])
 t1 = time.perf_counter()
@@ -71,11 +77,11 @@ print(json.dumps({{"after_imports_s": t1 - t0, "with_imports_s": time.time() - t
 """
 
 
-def _child(cache_dir: str, t_final: float) -> dict:
+def _child(cache_dir: str, t_final: float, variant: str = "theorem_3_4_1") -> dict:
     code = _CHILD.format(gamma=GAMMA, p0=P0, a0=A0, t_final=t_final, rtol=RTOL, atol=ATOL)
     start = time.time()
-    out = subprocess.run([sys.executable, "-c", code, cache_dir, repr(start)], check=True,
-                         capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", code, cache_dir, repr(start), variant],
+                         check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -92,41 +98,51 @@ def measure(repeats: int, batch: int, log) -> dict:
         "machine": platform.processor() or platform.machine(),
     }
     with tempfile.TemporaryDirectory(prefix="adaptrack-bench-") as cache:
+        machine = _child(cache, T_FINAL, "theorem_3_6_1")  # another design, empty cache
         cold = _child(cache, T_FINAL)
         warm = _child(cache, 1e-3)
     result.update(first_run_s=cold["after_imports_s"],
                   first_run_with_imports_s=cold["with_imports_s"],
+                  first_run_cold_machine_s=machine["after_imports_s"],
                   warm_start_s=warm["after_imports_s"],
                   warm_start_with_imports_s=warm["with_imports_s"])
-    log(f"first run (empty cache): {cold['after_imports_s']:.2f} s after imports "
-        f"({cold['with_imports_s']:.2f} s with them); warm start to the first step: "
+    log(f"first run of a new design: {cold['after_imports_s']:.2f} s after imports "
+        f"({cold['with_imports_s']:.2f} s with them; on an empty cache, step loop "
+        f"included: {machine['after_imports_s']:.2f} s); warm start to the first step: "
         f"{warm['after_imports_s']:.2f} s ({warm['with_imports_s']:.2f} s)")
 
     plant = load_model("ex6_3_1")
     design = mrac(plant, poles=(-10.0,) * 4, Gamma=GAMMA, P0=P0, a0=A0, phat0=tuple(PHAT0))
     ref, opts, x0 = sinusoid(1.0, 8.0), SimOptions(rtol=RTOL, atol=ATOL), (0.0,) * 4
 
-    def ours():
-        return simulate(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0,
-                        options=opts)
+    special = SimOptions(rtol=RTOL, atol=ATOL, engine="specialized")
 
-    ours()
+    def ours(options=special):
+        return simulate(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0,
+                        options=options)
+
+    ours(), ours(opts)  # compile both engines
     single_s, traj = best(ours, max(5 * repeats, 10))
-    result.update(single_run_ms=single_s * 1e3, nfev=traj.nfev, status=traj.status.name)
-    log(f"adaptrack simulate: {single_s * 1e3:.2f} ms/run (nfev {traj.nfev})")
+    generic_s, _ = best(lambda: ours(opts), max(5 * repeats, 10))
+    result.update(single_run_ms=single_s * 1e3, single_run_generic_ms=generic_s * 1e3,
+                  nfev=traj.nfev, status=traj.status.name)
+    log(f"adaptrack simulate: {single_s * 1e3:.2f} ms/run specialized, "
+        f"{generic_s * 1e3:.2f} ms/run generic (nfev {traj.nfev})")
 
     rhs, z0 = hand_rhs()
     scipy_s, sol = best(lambda: solve_ivp(rhs, (0, T_FINAL), z0, rtol=RTOL, atol=ATOL,
                                           t_eval=T_EVAL), repeats)
     result.update(solve_ivp_numpy_ms=scipy_s * 1e3,
                   single_speedup_vs_solve_ivp_numpy=scipy_s / single_s,
+                  single_speedup_vs_solve_ivp_numpy_generic=scipy_s / generic_s,
                   max_abs_x_difference_vs_solve_ivp=float(np.abs(sol.y[:4].T - traj.x).max()))
     log(f"SciPy solve_ivp + NumPy RHS: {scipy_s * 1e3:.1f} ms/run (nfev {sol.nfev})")
     try:
         import control as ct
     except ImportError:
         log("python-control not installed (pip install -e '.[bench]'): that ratio is null")
-        result.update(python_control_ms=None, single_speedup_vs_python_control=None)
+        result.update(python_control_ms=None, single_speedup_vs_python_control=None,
+                      single_speedup_vs_python_control_generic=None)
     else:
         sys_ = ct.nlsys(lambda t, z, u, params: rhs(t, z), None, inputs=0, states=len(z0),
                         outputs=len(z0), name="ex631_closed_loop")
@@ -134,13 +150,14 @@ def measure(repeats: int, batch: int, log) -> dict:
             sys_, T_EVAL, 0, z0, solve_ivp_method="RK45",
             solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL}), repeats)
         result.update(python_control_ms=ctrl_s * 1e3, python_control_version=ct.__version__,
-                      single_speedup_vs_python_control=ctrl_s / single_s)
+                      single_speedup_vs_python_control=ctrl_s / single_s,
+                      single_speedup_vs_python_control_generic=ctrl_s / generic_s)
         log(f"python-control: {ctrl_s * 1e3:.1f} ms/run")
 
     rng = np.random.default_rng(631)
     phat0s = PHAT0 * rng.uniform(0.8, 1.2, size=(batch, 2))
 
-    def run_batch(k):
+    def run_batch(k):  # the default (generic) engine
         return simulate_batch(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL,
                               x0s=[x0] * k, phat0s=phat0s[:k], options=opts)
 
@@ -151,7 +168,7 @@ def measure(repeats: int, batch: int, log) -> dict:
         statuses[r.status.name] = statuses.get(r.status.name, 0) + 1
     result.update(batch_runs=batch, batch_s=batch_s, batch_runs_per_second=batch / batch_s,
                   batch_statuses=statuses,
-                  batch_per_run_over_single=batch_s / batch / single_s)
+                  batch_per_run_over_single=batch_s / batch / generic_s)
     log(f"simulate_batch: {batch} runs in {batch_s:.2f} s = {batch / batch_s:.0f} runs/s "
         f"on {result['numba_threads']} threads ({statuses})")
     return result

@@ -162,8 +162,11 @@ def test_second_process_reuses_module_file_and_numba_cache():
     k = compile_kernels(design, reference=ref, cache_dir=cache_dir())
     mtime = k.path.stat().st_mtime_ns
     pycache = k.path.parent / "__pycache__"
-    assert list(pycache.glob(f"{k.path.stem}.integrate-*.nbi")), "numba index file missing"
-    assert list(pycache.glob(f"{k.path.stem}.integrate-*.nbc")), "numba data file missing"
+    # the design's own functions (compiled for their signatures when the module is
+    # imported) and the generic step loop of the scaffold module, each cached by numba
+    for stem in (f"{k.path.stem}._rhs_into", "adaptrack_scaffold_*.scaffold_integrate"):
+        assert list(pycache.glob(f"{stem}-*.nbi")), f"numba index file of {stem} missing"
+        assert list(pycache.glob(f"{stem}-*.nbc")), f"numba data file of {stem} missing"
     tests_dir = str(Path(__file__).resolve().parent.parent)
     src_dir = str(Path(adaptrack.__file__).resolve().parent.parent)
     script = f"""
@@ -175,11 +178,12 @@ from adaptrack.sim import simulate
 design, ref = scalar_adaptive()
 run = simulate(design, reference=ref, t_final=1.0, x0=[1.0], cache_dir={cache_dir()!r})
 k = compile_kernels(design, reference=ref, cache_dir={cache_dir()!r})
-stats = k.integrate.stats
+module = sys.modules[k.path.stem]
+stats = [k.integrate.func.stats, module._rhs_into.stats, module._signals_into.stats]
 print(json.dumps({{"path": str(k.path), "status": int(run.status),
                   "x_end": float(run.x[-1, 0]),
-                  "hits": sum(stats.cache_hits.values()),
-                  "misses": sum(stats.cache_misses.values())}}))
+                  "hits": min(sum(s.cache_hits.values()) for s in stats),
+                  "misses": sum(sum(s.cache_misses.values()) for s in stats)}}))
 """
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([src_dir, os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.run(

@@ -19,17 +19,28 @@ Kernels (numba njit, fastmath off, write into ``out`` arrays, no allocation)::
     output(x, out_y)                    h(x)
 
 plus the integrator of :mod:`adaptrack.codegen._integrator` (``integrate``,
-``integrate_batch``, ``evaluate``, ``loop_rhs``, ``sample_control``).
+``integrate_batch``, ``evaluate``, ``loop_rhs``, ``sample_control``, and the
+``*_specialized`` variants).
+
+Modules (numba backend), all in the kernel cache folder and named by a hash of
+their text: ``adaptrack_k_<hash>.py``, one per design (its kernels, the fused
+closed-loop functions compiled for the signatures of the first-class functions,
+and the specialized step loop, compiled on first use);
+``adaptrack_scaffold_<hash>.py`` and ``adaptrack_batch_<hash>.py``, the generic
+step loop and its parallel batch, one per adaptrack version: compiled once per
+machine, shared by every design.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -37,7 +48,7 @@ import sympy as sp
 
 from .._version import __version__ as _adaptrack_version
 from ._cache import PREFIX, default_cache_dir, import_module_file, module_key, write_atomic
-from ._integrator import GENERIC, TEMPLATE
+from ._integrator import BATCH, DESIGN_TAIL, GENERIC, SCAFFOLD, SIGNATURES, TEMPLATE
 from ._printer import (
     CodegenError,
     KernelSpec,
@@ -103,7 +114,13 @@ class Kernels:
     reference, disturbance, plant_rhs, control, controller_rhs, error, lyapunov, guard, output
         The kernels, with the signatures of the module docstring.
     loop_rhs, sample_control, integrate, integrate_batch, evaluate
-        The closed-loop integrator (:mod:`adaptrack.codegen._integrator`).
+        The closed-loop integrator (:mod:`adaptrack.codegen._integrator`): the generic
+        engine, one compiled step loop for every design, calling this design's
+        functions through first-class function pointers.
+    integrate_specialized, integrate_batch_specialized, evaluate_specialized
+        The same signatures, the specialized engine: a step loop compiled for this
+        design with its functions inlined (~5 s more compilation per design, ~10 %
+        faster per run; ``SimOptions(engine="specialized")``).
     """
 
     backend: str
@@ -139,6 +156,9 @@ class Kernels:
     integrate: Callable[..., Any] = field(repr=False)
     integrate_batch: Callable[..., Any] = field(repr=False)
     evaluate: Callable[..., Any] = field(repr=False)
+    integrate_specialized: Callable[..., Any] = field(repr=False)
+    integrate_batch_specialized: Callable[..., Any] = field(repr=False)
+    evaluate_specialized: Callable[..., Any] = field(repr=False)
 
     @property
     def n_closed_loop(self) -> int:
@@ -433,7 +453,7 @@ def _fused_source(
         "# The closed-loop composition with the kernel bodies inlined (generated: the",
         "# statements of the kernels above, over scalars; no array views per evaluation).",
         "# ---------------------------------------------------------------------------",
-        "@_ijit",
+        "@_isjit(RHS_SIG)",
         "def _rhs_into(t, X, p, d, hold, u_held, u_min, u_max, wk, out, io):",
         '    """X\' = [x\', c\'] at (t, X) into out[io:io + N_X + N_C]; wk = [r, u, w, u + w]."""',
         *loads(("control", "plant_rhs", "controller_rhs")),
@@ -463,7 +483,7 @@ def _fused_source(
     lines += [*plant_lines, *c_lines, "", ""]
     ctrl_lines, _ = block("control", read_as("u"), lambda i: f"u_{i}", "_u")
     lines += [
-        "@_ijit",
+        "@_isjit(CONTROL_SIG)",
         "def _control_into(t, X, d, u_min, u_max, wk, u):",
         '    """u = sat(control(t, x, c, r(t), d)); r(t) into wk[:N_R]."""',
         *loads(("control",)),
@@ -477,7 +497,7 @@ def _fused_source(
     ]
     guard_lines, value = block("guard", read_as("u"), None, "_q")
     lines += [
-        "@_ijit",
+        "@_isjit(GUARD_SIG)",
         "def _guard_at(t, X, d, wk):",
         '    """guard(t, x, c, r(t), d); r(t) into wk[:N_R]."""',
         *loads(("guard",)),
@@ -490,7 +510,12 @@ def _fused_source(
 
 
 def _module_source(
-    design: Design, plant: Plant, specs: list[KernelSpec], has_disturbance: bool, numba_version: str
+    design: Design,
+    plant: Plant,
+    specs: list[KernelSpec],
+    has_disturbance: bool,
+    numba_version: str,
+    scaffold_name: str,
 ) -> tuple[str, int, int]:
     bodies = []
     n_expr = n_sub = 0
@@ -522,21 +547,15 @@ def _module_source(
         "import math",
         "",
         "import numpy as np",
-        "from numba import njit, prange",
-        "",
-        '_jit = njit(cache=True, fastmath=False, error_model="numpy", nogil=True)',
-        "# the step loop's helpers allocate nothing: compiled without numba's reference",
-        "# counting, a call costs no atomic increments/decrements per array argument (which",
-        "# cost more than the integrator's arithmetic and serialise parallel runs)",
-        '_ijit = njit(cache=True, fastmath=False, error_model="numpy", nogil=True, _nrt=False)',
-        '_pjit = njit(cache=True, fastmath=False, error_model="numpy", parallel=True)',
-        "",
+        *_NUMBA_HEADER,
+        SIGNATURES,
         *(f"{k} = {v}" for k, v in sizes.items()),
         f"HAS_DISTURBANCE = {has_disturbance}",
         "",
     ]
     fused = _fused_source(rendered, sizes, has_disturbance)
-    source = "\n".join(header) + "\n\n" + "\n\n".join(bodies) + "\n\n" + fused + TEMPLATE
+    source = ("\n".join(header) + "\n\n" + "\n\n".join(bodies) + "\n\n" + fused + DESIGN_TAIL
+              + TEMPLATE)
     return source, n_expr, n_sub
 
 
@@ -580,7 +599,7 @@ def _read_generator_fingerprint() -> str:
     edited since it started.
     """
     here = Path(__file__).parent
-    texts = [TEMPLATE, GENERIC]
+    texts = [SIGNATURES, TEMPLATE, SCAFFOLD, BATCH, DESIGN_TAIL, GENERIC]
     for name in ("_compile.py", "_printer.py", "_cache.py"):
         try:
             texts.append((here / name).read_text(encoding="utf-8"))
@@ -615,16 +634,18 @@ def _numba_kernels(design, plant, specs, has_disturbance, cache_dir) -> tuple[di
             "backend='numba' needs the numba package (pip install numba); or use backend='numpy'"
         ) from exc
     directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    scaffold = _scaffold_module(directory)  # imported by the design module
     # A warm start must not redo CSE and printing (~0.5 s for Ex 6.3.1): an index file
     # named by a hash of what the module is generated from names the module file.
-    ikey = _input_key(specs, sizes_of(design, plant), has_disturbance, numba.__version__)
+    ikey = _input_key(specs, sizes_of(design, plant), has_disturbance,
+                      f"{numba.__version__} {scaffold.__name__}")
     index_path = directory / f"{PREFIX}index_{ikey}.json"
     hit = _read_index(index_path, directory)
     if hit is not None:
         path, key, source, n_expr, n_sub = hit
     else:
         source, n_expr, n_sub = _module_source(
-            design, plant, specs, has_disturbance, numba.__version__
+            design, plant, specs, has_disturbance, numba.__version__, scaffold.__name__
         )
         key = module_key(source, numba.__version__, CODEGEN_VERSION)
         path = directory / f"{PREFIX}{key}.py"
@@ -639,7 +660,21 @@ def _numba_kernels(design, plant, specs, has_disturbance, cache_dir) -> tuple[di
                 "ADAPTRACK_CACHE_DIR to a writable folder"
             ) from exc
     module = import_module_file(path, f"{PREFIX}{key}")
-    funcs = {name: getattr(module, name) for name in (*_KERNEL_NAMES, *_LOOP_NAMES)}
+    funcs = {name: getattr(module, name) for name in (*_KERNEL_NAMES, "loop_rhs",
+                                                       "sample_control")}
+    # the specialized engine: this module's own step loop, the kernels inlined (compiled
+    # on first use, per design)
+    funcs["integrate_specialized"] = module.integrate
+    funcs["integrate_batch_specialized"] = module.integrate_batch
+    funcs["evaluate_specialized"] = module.evaluate
+    fns = (_first_class(module._rhs_into, module.RHS_SIG),
+           _first_class(module._control_into, module.CONTROL_SIG),
+           _first_class(module._guard_at, module.GUARD_SIG))
+    signals = _first_class(module._signals_into, module.SIGNALS_SIG)
+    dims = _dims(design, plant)
+    funcs["integrate"] = functools.partial(scaffold.scaffold_integrate, *fns, dims)
+    funcs["evaluate"] = functools.partial(scaffold.scaffold_evaluate, signals)
+    funcs["integrate_batch"] = _LazyBatch(scaffold.__name__, directory, (*fns, signals), dims)
     meta = {
         "key": key,
         "path": path,
@@ -648,6 +683,131 @@ def _numba_kernels(design, plant, specs, has_disturbance, cache_dir) -> tuple[di
         "n_subexpressions": n_sub,
     }
     return funcs, meta
+
+
+_NUMBA_HEADER = (
+    "from numba import njit, prange, types",
+    "",
+    '_jit = njit(cache=True, fastmath=False, error_model="numpy", nogil=True)',
+    "# the step loop's helpers allocate nothing: compiled without numba's reference",
+    "# counting, a call costs no atomic increments/decrements per array argument (which",
+    "# cost more than the integrator's arithmetic and serialise parallel runs)",
+    '_ijit = njit(cache=True, fastmath=False, error_model="numpy", nogil=True, _nrt=False)',
+    '_pjit = njit(cache=True, fastmath=False, error_model="numpy", parallel=True)',
+    "",
+    "",
+    "def _sjit(sig):",
+    '    """Compiled now for one signature (a first-class function or an entry point)."""',
+    '    return njit(sig, cache=True, fastmath=False, error_model="numpy", nogil=True)',
+    "",
+    "",
+    "def _isjit(sig):",
+    '    """As _sjit, without reference counting (functions that allocate nothing)."""',
+    '    return njit(sig, cache=True, fastmath=False, error_model="numpy", nogil=True,',
+    "                _nrt=False)",
+    "",
+    "",
+    "def _spjit(sig):",
+    '    """As _sjit, with prange loops run in parallel."""',
+    '    return njit(sig, cache=True, fastmath=False, error_model="numpy", parallel=True)',
+    "",
+)
+
+
+def _dims(design: Design, plant: Plant) -> np.ndarray:
+    """(N_X, N_U, N_R, EST_LO, EST_HI): the sizes the scaffold reads at run time."""
+    return np.array([len(plant.states), len(plant.inputs), len(design.reference_symbols),
+                     *design.estimate_slice], dtype=np.int64)
+
+
+def _support_module(directory: Path, stem: str, text: str, imports: str = "") -> ModuleType:
+    """A design-independent module of the integrator, written and imported once per text."""
+    import numba
+
+    source = "\n".join([
+        "# Generated by adaptrack.codegen -- do not edit (the file name is a hash of its text).",
+        f"# {stem}: the design-independent closed-loop integrator; the design's kernels",
+        "# come in as first-class functions, so this compiles once per machine, not per",
+        f"# design. codegen {CODEGEN_VERSION}, adaptrack {_adaptrack_version}, "
+        f"numba {numba.__version__}",
+        "import math",
+        "",
+        "import numpy as np",
+        *_NUMBA_HEADER,
+        imports,
+        SIGNATURES,
+    ]) + text
+    key = module_key(source, numba.__version__, CODEGEN_VERSION)
+    path = directory / f"adaptrack_{stem}_{key}.py"
+    try:
+        write_atomic(path, source)
+    except OSError as exc:
+        raise CodegenError(
+            f"cannot write the kernel cache file {path}: {exc}; pass cache_dir= or set "
+            "ADAPTRACK_CACHE_DIR to a writable folder"
+        ) from exc
+    return import_module_file(path, f"adaptrack_{stem}_{key}")
+
+
+def _scaffold_module(directory: Path) -> ModuleType:
+    """The step loop, its helpers and ``integrate``/``evaluate`` (compiled on import)."""
+    return _support_module(directory, "scaffold", SCAFFOLD)
+
+
+@functools.cache
+def _first_class_type() -> type:
+    """The class of :func:`_first_class` objects (numba is imported only when used)."""
+    from numba.core.types import WrapperAddressProtocol
+
+    class FirstClass(WrapperAddressProtocol):
+        """A compiled kernel as a numba first-class function (wrapper address protocol).
+
+        Passing the dispatcher itself to the scaffold makes numba convert it on every
+        call (~40 us); this object is typed by its signature and hands over the address
+        of the compiled function (~12 us per call, measured).
+        """
+
+        def __init__(self, dispatcher: Any, sig: Any):
+            cres = dispatcher.overloads[tuple(sig.args)]  # compiled at import (signature)
+            self._address = cres.library.get_pointer_to_function(
+                cres.fndesc.llvm_cfunc_wrapper_name)
+            self._signature = sig
+            self.dispatcher = dispatcher
+
+        def __wrapper_address__(self) -> int:
+            return self._address
+
+        def signature(self) -> Any:
+            return self._signature
+
+    return FirstClass
+
+
+def _first_class(dispatcher: Any, sig: Any) -> Any:
+    return _first_class_type()(dispatcher, sig)
+
+
+class _LazyBatch:
+    """``integrate_batch`` bound to a design; its parallel module is imported on first use.
+
+    One call runs N runs, so passing the design's kernels from Python (numba converts
+    each dispatcher to a function pointer per call, ~30 us) costs nothing that matters.
+    """
+
+    def __init__(self, scaffold_name: str, directory: Path, fns: tuple, dims: np.ndarray):
+        self._scaffold_name, self._directory, self._fns, self._dims = (
+            scaffold_name, directory, fns, dims)
+        self.signatures: list = []  # numba-like: empty until the batch kernel is loaded
+
+    def __call__(self, *args: Any) -> Any:
+        module = _support_module(self._directory, "batch", BATCH,
+                                 f"from {self._scaffold_name} import _evaluate_rows, _integrate")
+        self.signatures = module.scaffold_integrate_batch.signatures
+        return module.scaffold_integrate_batch(*self._fns, self._dims, *args)
+
+
+def _no_signature(sig: Any) -> Callable[[Callable], Callable]:
+    return _identity
 
 
 def _identity(func):
@@ -690,14 +850,31 @@ def _numpy_kernels(specs, sizes, has_disturbance, reference_fn) -> tuple[dict, d
         "_jit": _identity,
         "_ijit": _identity,
         "_pjit": _identity,
+        "_sjit": _no_signature,
+        "_isjit": _no_signature,
+        "_spjit": _no_signature,
         "HAS_DISTURBANCE": has_disturbance,
         **sizes,
         **made,
     }
-    exec(compile(GENERIC + TEMPLATE, "<adaptrack integrator template>", "exec"), namespace)
-    funcs = {name: namespace[name] for name in (*_KERNEL_NAMES, *_LOOP_NAMES)}
+    for name in ("RHS_SIG", "CONTROL_SIG", "GUARD_SIG", "SIGNALS_SIG", "INTEGRATE_SIG",
+                 "EVALUATE_SIG", "BATCH_SIG"):
+        namespace[name] = None
+    text = GENERIC + DESIGN_TAIL + TEMPLATE + SCAFFOLD + BATCH
+    exec(compile(text, "<adaptrack integrator template>", "exec"), namespace)
+    funcs = {name: namespace[name] for name in (*_KERNEL_NAMES, "loop_rhs", "sample_control")}
+    dims = np.array([sizes["N_X"], sizes["N_U"], sizes["N_R"], sizes["EST_LO"],
+                     sizes["EST_HI"]], dtype=np.int64)
+    fns = (namespace["_rhs_into"], namespace["_control_into"], namespace["_guard_at"])
+    signals = namespace["_signals_into"]
+    funcs["integrate"] = functools.partial(namespace["scaffold_integrate"], *fns, dims)
+    funcs["evaluate"] = functools.partial(namespace["scaffold_evaluate"], signals)
+    funcs["integrate_batch"] = functools.partial(namespace["scaffold_integrate_batch"], *fns,
+                                                 signals, dims)
+    for name in ("integrate", "integrate_batch", "evaluate"):
+        funcs[f"{name}_specialized"] = namespace[name]
     meta = {
-        "source": "\n".join(lines) + "\n" + GENERIC + TEMPLATE,
+        "source": "\n".join(lines) + "\n" + text,
         "n_expressions": n_expr,
         "n_subexpressions": 0,
     }

@@ -1,13 +1,25 @@
-"""The closed-loop integrator, as source text appended to every generated module.
+"""The closed-loop integrator, as source text for generated modules (two engines).
 
-The template is plain Python over flat float64 arrays. In a generated module
-``_jit``/``_pjit`` are numba decorators and the kernels it calls (``reference``,
-``control``, ``plant_rhs``, ...) are njit functions of the same module, so numba
-compiles the whole loop, right-hand side included, into one function (the
-measurement in PERFORMANCE.md: the interpreter overhead of a Python-level
-solver costs ~50x once the right-hand side is compiled). The NumPy backend
-executes the very same text with ``_jit`` the identity, ``prange = range`` and
-lambdified kernels, so the two backends share one integrator.
+The text is plain Python over flat float64 arrays, in two forms:
+
+- :data:`TEMPLATE`, appended to every generated design module (the *specialized*
+  engine): ``_jit``/``_pjit`` are numba decorators and the functions it calls
+  (``_rhs_into``, ``reference``, ...) are njit functions of the same module, so
+  numba compiles the loop with the right-hand side inlined (the measurement in
+  PERFORMANCE.md: the interpreter overhead of a Python-level solver costs ~50x
+  once the right-hand side is compiled). Compiling this loop takes ~4 s per design.
+- :data:`SCAFFOLD` (and :data:`BATCH`), made from TEMPLATE by
+  :func:`_scaffold_from`: the same loop with the design's ``_rhs_into``,
+  ``_control_into``, ``_guard_at`` and ``_signals_into`` as arguments (numba
+  first-class functions of the signatures in :data:`SIGNATURES`) and the sizes a
+  run-time array. It lives in its own generated module, compiled once per machine
+  and cached: the *generic* engine, the default. A new design then compiles only
+  its own functions (~2 s for Ex 6.3.1); each call through a function pointer
+  costs ~14 ns more than the inlined call (~10 % of a run). Both engines execute
+  the same statements and give the same numbers bit for bit.
+
+The NumPy backend executes the very same text with ``_jit`` the identity,
+``prange = range`` and lambdified kernels, so all backends share one integrator.
 
 Method: Dormand-Prince 5(4) with exactly the step control of
 ``scipy.integrate.RK45`` (same tableau, the same initial step selection
@@ -24,8 +36,8 @@ Closed loop, ``X = [x, c]``::
     c' = controller_rhs(t, x, c, u, r, d)      (the controller sees the applied,
                                                 saturated u, not the disturbance)
 
-Required module globals: N_X, N_C, N_U, N_R (sizes), EST_LO, EST_HI (the estimates
-phat in c), HAS_DISTURBANCE, the
+Required module globals of TEMPLATE: N_X, N_C, N_U, N_R (sizes), EST_LO, EST_HI
+(the estimates phat in c), HAS_DISTURBANCE, the
 kernels ``reference, disturbance, plant_rhs, control, controller_rhs, error,
 lyapunov, guard, output``, the decorators ``_jit``, ``_ijit`` and ``_pjit``, and
 the composition ``_rhs_into, _control_into, _guard_at``: :data:`GENERIC` over the
@@ -42,7 +54,9 @@ arithmetic (and, on arrays shared by a parallel batch, serialise the threads).
 
 from __future__ import annotations
 
-__all__ = ["GENERIC", "STATUS_CODES", "TEMPLATE"]
+__all__ = [
+    "BATCH", "DESIGN_TAIL", "GENERIC", "SCAFFOLD", "SIGNATURES", "STATUS_CODES", "TEMPLATE",
+]
 
 #: status codes returned by ``integrate`` (the values of ``adaptrack.sim.Status``)
 STATUS_CODES = {
@@ -116,6 +130,32 @@ def _rhs_into(t, X, p, d, hold, u_held, u_min, u_max, wk, out, io):
             uw[i] = u[i]
     plant_rhs(t, x, uw, p, out[io:io + N_X])
     controller_rhs(t, x, c, u, r, d, out[io + N_X:io + N_X + N_C])
+'''
+
+SIGNATURES = '''
+# the signatures shared by a design module and the scaffold (first-class functions)
+_F8 = types.float64
+_I8 = types.int64
+_A1 = types.Array(types.float64, 1, "C")
+_A2 = types.Array(types.float64, 2, "C")
+_A3 = types.Array(types.float64, 3, "C")
+_IA1 = types.Array(types.int64, 1, "C")
+_IA2 = types.Array(types.int64, 2, "C")
+RHS_SIG = types.void(_F8, _A1, _A1, _A1, types.boolean, _A1, _A1, _A1, _A1, _A1, _I8)
+CONTROL_SIG = types.void(_F8, _A1, _A1, _A1, _A1, _A1, _A1)
+GUARD_SIG = _F8(_F8, _A1, _A1, _A1)
+SIGNALS_SIG = types.void(_F8, _A1, _A1, _A1, _A1, _A1, _A1, _A1)
+_RHS_T = types.FunctionType(RHS_SIG)
+_CONTROL_T = types.FunctionType(CONTROL_SIG)
+_GUARD_T = types.FunctionType(GUARD_SIG)
+_SIGNALS_T = types.FunctionType(SIGNALS_SIG)
+INTEGRATE_SIG = types.Tuple((_I8, _F8, _I8, _I8, _I8))(
+    _RHS_T, _CONTROL_T, _GUARD_T, _IA1, _F8, _F8, _A1, _A1, _A1, _A1, _F8, _A1, _F8, _F8, _F8,
+    _A1, _A1, _F8, _F8, _I8, _A2, _A2, _A1, _A1)
+EVALUATE_SIG = types.void(_SIGNALS_T, _A1, _A2, _A1, _A1, _A2, _A2, _A2, _A1, _A1)
+BATCH_SIG = types.void(
+    _RHS_T, _CONTROL_T, _GUARD_T, _SIGNALS_T, _IA1, _F8, _F8, _A2, _A2, _A2, _A1, _F8, _A1, _F8,
+    _F8, _F8, _A1, _A1, _F8, _F8, _I8, _A3, _A3, _A2, _A2, _IA2, _A1, _A3, _A3, _A3, _A2, _A2)
 '''
 
 TEMPLATE = '''
@@ -629,4 +669,142 @@ def evaluate(t, X, p, d, R, Y, E, V, G):
         error(t[k], x, c, R[k], d, E[k])
         V[k] = lyapunov(t[k], x, c, R[k], d, p)
         G[k] = guard(t[k], x, c, R[k], d)
+'''
+
+# The generic scaffold is made from TEMPLATE by the substitutions below: the design's
+# closed-loop functions become arguments (first-class functions), the sizes a run-time
+# array, so that one compiled loop serves every design. Each substitution must apply.
+_SCAFFOLD_SUBSTITUTIONS = (
+    ("def _events(t, y, d, state_bound, guard_min, g_prev, wk, aux):",
+     "def _events(guard, dims, t, y, d, state_bound, guard_min, g_prev, wk, aux):"),
+    ("    for i in range(N_X):\n        a = abs(y[i])",
+     "    N_X = dims[0]\n    for i in range(N_X):\n        a = abs(y[i])"),
+    ("    for i in range(N_X + EST_LO, N_X + EST_HI):",
+     "    for i in range(N_X + dims[3], N_X + dims[4]):"),
+    ("    g = _guard_at(t, y, d, wk)", "    g = guard(t, y, d, wk)"),
+    ("def _initial_step(t0, y0, f0,", "def _initial_step(rhs, t0, y0, f0,"),
+    ("    _rhs_into(t0 + h0, y1,", "    rhs(t0 + h0, y1,"),
+    ("def _rk_step(t, h, y, K,", "def _rk_step(rhs, t, h, y, K,"),
+    ("        _rhs_into(ts, y_stage,", "        rhs(ts, y_stage,"),
+    ("def _fill(j, t_eval,", "def _fill(control, N_U, j, t_eval,"),
+    ("            _control_into(t_eval[j], xd,", "            control(t_eval[j], xd,"),
+    ("def _fill_point(j, t, y,", "def _fill_point(control, N_U, j, t, y,"),
+    ("            _control_into(t_eval[j], y,", "            control(t_eval[j], y,"),
+    ("def _step(t, t_end, last,", "def _step(rhs, t, t_end, last,"),
+    ("        _rk_step(t, h, y, K, y_stage,", "        _rk_step(rhs, t, h, y, K, y_stage,"),
+    ("@_jit\ndef integrate(t0, t_final, X0, p, d, t_eval,",
+     "@_jit\ndef _integrate(rhs, control, guard, dims, t0, t_final, X0, p, d, t_eval,"),
+    ("    n = X0.shape[0]\n    K = np.empty(7 * n)",
+     "    N_U = dims[1]\n    N_R = dims[2]\n    n = X0.shape[0]\n    K = np.empty(7 * n)"),
+    ("        _control_into(t, y, d, u_min, u_max, wk, u_held)\n    _rhs_into(t, y,",
+     "        control(t, y, d, u_min, u_max, wk, u_held)\n    rhs(t, y,"),
+    ("        status, g_prev = _events(t, y,",
+     "        status, g_prev = _events(guard, dims, t, y,"),
+    ("        j = _fill_point(j, t, y,", "        j = _fill_point(control, N_U, j, t, y,"),
+    ("        h_abs = _initial_step(t, y, K,", "        h_abs = _initial_step(rhs, t, y, K,"),
+    ("            status, t_new, h, h_abs = _step(t, t_end,",
+     "            status, t_new, h, h_abs = _step(rhs, t, t_end,"),
+    ("            status, g_new = _events(t_new, y_new,",
+     "            status, g_new = _events(guard, dims, t_new, y_new,"),
+    ("            j = _fill(j, t_eval, t_old,",
+     "            j = _fill(control, N_U, j, t_eval, t_old,"),
+    ("        _control_into(t, y, d, u_min, u_max, wk, u_held)\n        _rhs_into(t, y,",
+     "        control(t, y, d, u_min, u_max, wk, u_held)\n        rhs(t, y,"),
+    ("        _control_into(t_final, y,", "        control(t_final, y,"),
+)
+
+
+def _scaffold_from(template: str) -> str:
+    """TEMPLATE's step loop with the design's functions as arguments (see above)."""
+    start = template.index("@_ijit\ndef _all_finite_at(")
+    stop = template.index("@_pjit\ndef integrate_batch(")
+    text = template[:template.index("@_jit\ndef sample_control(")] + template[start:stop]
+    for old, new in _SCAFFOLD_SUBSTITUTIONS:
+        if text.count(old) != 1:  # pragma: no cover - caught by any test that imports this
+            raise AssertionError(f"scaffold substitution does not apply once: {old!r}")
+        text = text.replace(old, new)
+    for name in ("_rhs_into(", "_control_into(", "_guard_at("):
+        if name in text:  # pragma: no cover
+            raise AssertionError(f"scaffold still calls {name}")
+    return text + _SCAFFOLD_ENTRY
+
+
+_SCAFFOLD_ENTRY = '''@_jit
+def _evaluate_rows(signals, t, X, p, d, R, Y, E, V, G, n):
+    """Signals at the first n grid points: R = r(t), Y = outputs, E = error, V, guard."""
+    vg = np.empty(2)
+    for k in range(n):
+        signals(t[k], X[k], p, d, R[k], Y[k], E[k], vg)
+        V[k] = vg[0]
+        G[k] = vg[1]
+
+
+@_sjit(INTEGRATE_SIG)
+def scaffold_integrate(rhs, control, guard, dims, t0, t_final, X0, p, d, t_eval, rtol, atol,
+                       max_step, first_step, Ts, u_min, u_max, state_bound, guard_min,
+                       max_steps, X_out, U_out, X_last, aux):
+    """One closed-loop run from (t0, X0) to t_final.
+
+    rhs, control, guard: the design's closed-loop derivative, applied input and guard
+    (first-class functions of the signatures RHS_SIG, CONTROL_SIG, GUARD_SIG); dims =
+    (N_X, N_U, N_R, EST_LO, EST_HI). Fills X_out[j], U_out[j] for the t_eval[j] reached
+    and X_last with the state at the stop; returns (status, t_stop, n_filled, nfev,
+    nsteps). first_step <= 0 means automatic; Ts > 0 is a zero-order hold of the
+    control with period Ts.
+    """
+    return _integrate(rhs, control, guard, dims, t0, t_final, X0, p, d, t_eval, rtol, atol,
+                      max_step, first_step, Ts, u_min, u_max, state_bound, guard_min,
+                      max_steps, X_out, U_out, X_last, aux)
+
+
+@_sjit(EVALUATE_SIG)
+def scaffold_evaluate(signals, t, X, p, d, R, Y, E, V, G):
+    """Signals on the grid: R = r(t), Y = outputs, E = error, V = Lyapunov, G = guard."""
+    _evaluate_rows(signals, t, X, p, d, R, Y, E, V, G, t.shape[0])
+'''
+
+#: the generic, design-independent step loop (made from TEMPLATE by _scaffold_from)
+SCAFFOLD = _scaffold_from(TEMPLATE)
+
+BATCH = '''
+@_spjit(BATCH_SIG)
+def scaffold_integrate_batch(rhs, control, guard, signals, dims, t0, t_final, X0s, ps, ds,
+                             t_eval, rtol, atol, max_step, first_step, Ts, u_min, u_max,
+                             state_bound, guard_min, max_steps, X_outs, U_outs, X_lasts, auxs,
+                             infos, t_stops, Rs, Ys, Es, Vs, Gs):
+    """Runs i = 0..N-1 in parallel (prange), each with its own X0, p, d and steps.
+
+    infos[i] = (status, n_filled, nfev, nsteps), t_stops[i] = t_stop; the signals of
+    ``evaluate`` on the points reached go to Rs[i], Ys[i], Es[i], Vs[i], Gs[i] (in the
+    threads too: a serial pass over N runs would cost a tenth of the batch).
+    """
+    for i in prange(X0s.shape[0]):
+        status, t_stop, n_filled, nfev, nsteps = _integrate(
+            rhs, control, guard, dims, t0, t_final, X0s[i], ps[i], ds[i], t_eval, rtol, atol,
+            max_step, first_step, Ts, u_min, u_max, state_bound, guard_min, max_steps,
+            X_outs[i], U_outs[i], X_lasts[i], auxs[i])
+        infos[i, 0] = status
+        infos[i, 1] = n_filled
+        infos[i, 2] = nfev
+        infos[i, 3] = nsteps
+        t_stops[i] = t_stop
+        _evaluate_rows(signals, t_eval, X_outs[i], ps[i], ds[i], Rs[i], Ys[i], Es[i], Vs[i],
+                       Gs[i], n_filled)
+'''
+
+DESIGN_TAIL = '''
+# ---------------------------------------------------------------------------
+# The signals at one grid point (adaptrack.codegen._integrator.DESIGN_TAIL), a
+# first-class function for the generic scaffold's evaluate and batch.
+# ---------------------------------------------------------------------------
+@_sjit(SIGNALS_SIG)
+def _signals_into(t, Xk, p, d, Rk, Yk, Ek, vg):
+    """The signals at one grid point: r(t), y, e, and (V, guard) into vg."""
+    x = Xk[:N_X]
+    c = Xk[N_X:]
+    reference(t, Rk)
+    output(x, Yk)
+    error(t, x, c, Rk, d, Ek)
+    vg[0] = lyapunov(t, x, c, Rk, d, p)
+    vg[1] = guard(t, x, c, Rk, d)
 '''

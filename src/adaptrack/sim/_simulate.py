@@ -74,6 +74,9 @@ def _bound_tuple(value: Any, name: str, problems: list[str]) -> float | tuple[fl
     return out
 
 
+_ENGINES = ("generic", "specialized")
+
+
 @dataclass(frozen=True, kw_only=True)
 class SimOptions:
     """Solver, sampling, saturation and stop settings of a run.
@@ -104,6 +107,13 @@ class SimOptions:
     disturbance
         Optional input disturbance ``w(t)``, a SymPy m x 1 matrix in
         ``t = sympy.Symbol("t", real=True)``, added to u at the plant.
+    engine
+        ``"generic"`` (default): one compiled step loop for every design, which calls
+        the design's functions through function pointers: a new design compiles in
+        ~2 s once the loop itself is compiled (once per machine). ``"specialized"``:
+        a step loop compiled for this design with its functions inlined: ~5 s more
+        compilation per design, ~10 % faster per run, for designs run very often.
+        Both take the same steps and give the same numbers.
 
     Raises
     ------
@@ -127,6 +137,7 @@ class SimOptions:
     guard_min: float = 1e-6
     max_steps: int = 1_000_000
     disturbance: sp.MatrixBase | None = None
+    engine: str = "generic"
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -188,6 +199,8 @@ class SimOptions:
                     "disturbance must be a SymPy m x 1 matrix in t; "
                     f"got {type(self.disturbance).__name__}"
                 )
+        if self.engine not in _ENGINES:
+            problems.append(f"engine must be one of {', '.join(_ENGINES)}; got {self.engine!r}")
         if problems:
             raise SimulationOptionsError("invalid SimOptions: " + "; ".join(problems))
         setv(self, "rtol", rtol)
@@ -532,8 +545,9 @@ def _trajectory(
         E = np.empty((nf, k.n_error))
         V = np.empty(nf)
         G = np.empty(nf)
+        evaluate = k.evaluate if options.engine == "generic" else k.evaluate_specialized
         with np.errstate(all="ignore"):
-            k.evaluate(t, X, p, d, R, Y, E, V, G)
+            evaluate(t, X, p, d, R, Y, E, V, G)
     else:
         R, Y, E, V, G = (a[:nf] for a in signals)
     status = Status(int(status_code))
@@ -721,7 +735,8 @@ def simulate(
     pv = _kernel_array(pv)
     dv = _kernel_array(dv)
     with np.errstate(all="ignore"):
-        status, t_stop, n_filled, nfev, nsteps = k.integrate(
+        integrate = k.integrate if options.engine == "generic" else k.integrate_specialized
+        status, t_stop, n_filled, nfev, nsteps = integrate(
             0.0,
             setup.t_final,
             X0,
@@ -890,7 +905,9 @@ def simulate_batch(
     infos = np.zeros((N, 4), dtype=np.int64)
     t_stops = np.zeros(N)
     with np.errstate(all="ignore"):
-        k.integrate_batch(
+        batch = (k.integrate_batch if options.engine == "generic"
+                 else k.integrate_batch_specialized)
+        batch(
             0.0,
             setup.t_final,
             X0s,
