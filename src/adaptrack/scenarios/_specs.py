@@ -153,11 +153,12 @@ class SimulationSpec:
     max_steps: int | None = None
     x0: tuple[float, ...] = ()
     backend: str = "numba"
+    engine: str | None = None
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of ``SimOptions`` (those that are set)."""
         keys = ("rtol", "atol", "max_step", "Ts", "u_min", "u_max", "state_bound",
-                "guard_min", "max_steps")
+                "guard_min", "max_steps", "engine")
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
     def to_dict(self) -> dict[str, Any]:
@@ -168,7 +169,7 @@ class SimulationSpec:
 def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> SimulationSpec | None:
     """``[simulation]``; ``x0`` defaults to zeros and must have one value per state."""
     keys = ("t_final", "n_points", "rtol", "atol", "max_step", "Ts", "u_min", "u_max",
-            "state_bound", "guard_min", "max_steps", "x0", "backend")
+            "state_bound", "guard_min", "max_steps", "x0", "backend", "engine")
     f.allow(keys)
     n0 = len(problems)
     kw: dict[str, Any] = {"t_final": f.number("t_final", required=True, positive=True)}
@@ -199,6 +200,11 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         if backend not in ("numba", "numpy"):
             f.fail(f"must be 'numba' or 'numpy'; got {backend!r}", key="backend")
         kw["backend"] = backend
+    engine = f.string("engine")
+    if engine is not MISSING:
+        if engine not in ("generic", "specialized"):
+            f.fail(f"must be 'generic' or 'specialized'; got {engine!r}", key="engine")
+        kw["engine"] = engine
     if len(problems) > n0 or kw["t_final"] is MISSING:
         return None
     return SimulationSpec(**kw)
