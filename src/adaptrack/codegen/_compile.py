@@ -34,7 +34,6 @@ machine, shared by every design.
 from __future__ import annotations
 
 import functools
-import json
 import math
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
@@ -574,58 +573,6 @@ def sizes_of(design: Design, plant: Plant) -> dict[str, int]:
     }
 
 
-def _input_key(specs: list[KernelSpec], sizes: dict[str, int], has_disturbance: bool,
-               numba_version: str) -> str:
-    """Hash of everything a generated module is made from (specs, sizes, templates, versions).
-
-    ``srepr`` is stable across processes (unlike ``hash``); the templates and the
-    printer are covered by the adaptrack and codegen versions plus the template text.
-    """
-    parts = [repr(sorted(sizes.items())), str(has_disturbance)]
-    for spec in specs:
-        parts.append(repr((spec.name, spec.args, spec.out, spec.doc)))
-        parts.append(repr([(a, [sp.srepr(s) for s in syms]) for a, syms in spec.arrays]))
-        parts.append(repr([sp.srepr(s) for s in spec.time]))
-        parts.extend(sp.srepr(e) for e in spec.exprs)
-    return module_key("\x1f".join(parts), numba_version, _generator_fingerprint(),
-                      sp.__version__)
-
-
-def _read_generator_fingerprint() -> str:
-    """Hash of the code that turns specs into a module (this file, printer, templates).
-
-    Taken when this module is imported, with the templates as loaded in memory: a
-    process must not file a module made by the code it runs under the hash of files
-    edited since it started.
-    """
-    here = Path(__file__).parent
-    texts = [SIGNATURES, TEMPLATE, SCAFFOLD, BATCH, DESIGN_TAIL, GENERIC]
-    for name in ("_compile.py", "_printer.py", "_cache.py"):
-        try:
-            texts.append((here / name).read_text(encoding="utf-8"))
-        except OSError:  # pragma: no cover - an installed package always has its files
-            texts.append(name)
-    return module_key("\x1f".join(texts), CODEGEN_VERSION, _adaptrack_version)
-
-
-def _generator_fingerprint() -> str:
-    return _GENERATOR_FINGERPRINT
-
-
-def _read_index(index_path: Path, directory: Path) -> tuple | None:
-    """(path, key, source, n_expr, n_sub) of the module an index file names, or None."""
-    try:
-        entry = json.loads(index_path.read_text(encoding="utf-8"))
-        path = directory / str(entry["module"])
-        source = path.read_text(encoding="utf-8")
-        key = str(entry["key"])
-        if path.name != f"{PREFIX}{key}.py":
-            return None
-        return path, key, source, int(entry["n_expressions"]), int(entry["n_subexpressions"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None  # missing or damaged: regenerate (and rewrite the index)
-
-
 def _numba_kernels(design, plant, specs, has_disturbance, cache_dir) -> tuple[dict, dict]:
     try:
         import numba
@@ -635,30 +582,20 @@ def _numba_kernels(design, plant, specs, has_disturbance, cache_dir) -> tuple[di
         ) from exc
     directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     scaffold = _scaffold_module(directory)  # imported by the design module
-    # A warm start must not redo CSE and printing (~0.5 s for Ex 6.3.1): an index file
-    # named by a hash of what the module is generated from names the module file.
-    ikey = _input_key(specs, sizes_of(design, plant), has_disturbance,
-                      f"{numba.__version__} {scaffold.__name__}")
-    index_path = directory / f"{PREFIX}index_{ikey}.json"
-    hit = _read_index(index_path, directory)
-    if hit is not None:
-        path, key, source, n_expr, n_sub = hit
-    else:
-        source, n_expr, n_sub = _module_source(
-            design, plant, specs, has_disturbance, numba.__version__, scaffold.__name__
-        )
-        key = module_key(source, numba.__version__, CODEGEN_VERSION)
-        path = directory / f"{PREFIX}{key}.py"
-        try:
-            write_atomic(path, source)
-            write_atomic(index_path, json.dumps(
-                {"module": path.name, "key": key, "n_expressions": n_expr,
-                 "n_subexpressions": n_sub}))
-        except OSError as exc:
-            raise CodegenError(
-                f"cannot write the kernel cache file {path}: {exc}; pass cache_dir= or set "
-                "ADAPTRACK_CACHE_DIR to a writable folder"
-            ) from exc
+    # Generating the source anew is cheaper than any key of what it is made from
+    # (0.08 s against 0.14 s for srepr of the specs, Ex 6.3.1): hash the text itself.
+    source, n_expr, n_sub = _module_source(
+        design, plant, specs, has_disturbance, numba.__version__, scaffold.__name__
+    )
+    key = module_key(source, numba.__version__, CODEGEN_VERSION)
+    path = directory / f"{PREFIX}{key}.py"
+    try:
+        write_atomic(path, source)
+    except OSError as exc:
+        raise CodegenError(
+            f"cannot write the kernel cache file {path}: {exc}; pass cache_dir= or set "
+            "ADAPTRACK_CACHE_DIR to a writable folder"
+        ) from exc
     module = import_module_file(path, f"{PREFIX}{key}")
     funcs = {name: getattr(module, name) for name in (*_KERNEL_NAMES, "loop_rhs",
                                                        "sample_control")}
@@ -1069,6 +1006,3 @@ def compile_kernels(
         while len(_MEMO) > _MEMO_SIZE:
             _MEMO.popitem(last=False)
     return kernels
-
-
-_GENERATOR_FINGERPRINT = _read_generator_fingerprint()
