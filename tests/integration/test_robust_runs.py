@@ -69,3 +69,31 @@ def test_sigma_modification_obeys_its_rate_bound(plant):
     assert np.max(W[1:] - np.minimum.accumulate(W[:-1])) <= check.slack
     # V itself rises: the plain form would (rightly) not apply to this law
     assert not lyapunov_check(tr).ok
+
+
+def test_dead_zone_freezes_the_estimates_inside_and_is_checked_outside():
+    # Ex 3.8.1 (Algorithm I, phat(0) = 2, true 1) with dead_zone e0 = 0.02: the factor
+    # min(1, max(0, |e|/e0 - 1)) is 0 while |e| <= e0, so phat must not move over any
+    # stretch of the grid where |e| stays below e0 (up to the solver's error), and the
+    # Lyapunov check covers only the samples with |e| >= 2 e0, where the law is whole.
+    e0 = 0.02
+    d = mrac(load_model("ex3_8_1"), gains=[-100.0, -50.0], Gamma=0.1, P0=1.0, phat0=[2.0],
+             dead_zone=e0)
+    tr = simulate(d, reference=sinusoid(0.25, 2.0), t_final=4.0, x0=[0.0, 0.0],
+                  options=OPTS, backend="numpy")
+    assert tr.ok, tr.reason
+    norm = np.linalg.norm(tr.e, axis=1)
+    inside = norm < e0
+    assert inside.sum() > 20 and (~inside).sum() > 20  # both regimes occur
+    # a stretch counts as frozen when |e| < 0.8 e0 at both of its grid points (the margin
+    # keeps out stretches where |e| may cross e0 between two samples, 4 ms apart)
+    deep = norm < 0.8 * e0
+    frozen = deep[1:] & deep[:-1]
+    assert frozen.sum() > 10
+    steps = np.abs(np.diff(tr.phat[:, 0]))
+    assert steps[~frozen].max() > 1e-4  # the estimate does adapt outside the zone
+    assert steps[frozen].max() <= 1e-12  # phat' = 0 exactly there: only rounding is left
+    check = lyapunov_check(tr, design=d)
+    assert "outside the dead zone" in check.form
+    assert 0 < check.fraction_checked < 1
+    assert check.fraction_checked == pytest.approx(np.mean(norm >= 2 * e0), abs=0.02)
