@@ -84,7 +84,6 @@ _KERNEL_NAMES = (
     "guard",
     "output",
 )
-_LOOP_NAMES = ("loop_rhs", "sample_control", "integrate", "integrate_batch", "evaluate")
 
 
 @dataclass(frozen=True, kw_only=True)
