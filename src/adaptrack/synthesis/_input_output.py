@@ -111,8 +111,16 @@ from ..geometry import Analysis, is_generically_zero
 from ..model import Plant
 from ._design import Design
 from ._input_output_b import algorithm_b, check_matching
-from ._law import Linearization, Namer, exact_number, gains_for, linearization, tracking_law
-from ._mrac import _SYMBOLIC_GAMMA_MAX_Q, _symmetric
+from ._law import (
+    Linearization,
+    Namer,
+    exact_number,
+    gains_for,
+    linearization,
+    parameter_energy,
+    tracking_law,
+)
+from ._mrac import _symmetric
 from ._options import (
     OptionsError,
     SynthesisError,
@@ -428,12 +436,7 @@ def input_output(
     Gi = Matrix(gi_syms)
     Gi_num = np.linalg.inv(Gm)
     Gi_num = (Gi_num + Gi_num.T) / 2
-    if q <= _SYMBOLIC_GAMMA_MAX_Q:
-        gamma_term = (ptilde.T * Gi.adjugate(method="berkowitz") * ptilde)[0] / Gi.det(
-            method="berkowitz"
-        )
-    else:
-        gamma_term = (ptilde.T * Matrix(Gm.tolist()) * ptilde)[0]
+    gamma_term, _ = parameter_energy(ptilde, Gi, Gm)
     pi_syms = [[namer(f"Pinv_{i}_{j}") for j in range(1, N + 1)] for i in range(1, N + 1)]
     Pinv = _symmetric(pi_syms)
     Z = Pinv * Yp * Gi

@@ -51,8 +51,8 @@ import sympy as sp
 
 from ..geometry import is_generically_zero
 from ._design import Design
-from ._law import Linearization, Namer, TrackingLaw
-from ._mrac import _SYMBOLIC_GAMMA_MAX_Q, _symmetric
+from ._law import Linearization, Namer, TrackingLaw, parameter_energy
+from ._mrac import _symmetric
 from ._options import SynthesisError
 from ._reference_model import lyapunov_solution
 
@@ -122,14 +122,7 @@ def algorithm_b(
     k_syms = law.gain_symbols
     control = law.control.xreplace({k: k + DP2_last[0, j] for j, k in enumerate(k_syms)})
     rhs = Gi * (Yx.T * (P2 * e))
-    if q <= _SYMBOLIC_GAMMA_MAX_Q:
-        gamma_term = (ptilde.T * Gi.adjugate(method="berkowitz") * ptilde)[0] / Gi.det(
-            method="berkowitz"
-        )
-        gamma_note = ""
-    else:
-        gamma_term = (ptilde.T * Matrix(Gamma.tolist()) * ptilde)[0]
-        gamma_note = f" V uses the numeric Gamma (q = {q} > {_SYMBOLIC_GAMMA_MAX_Q})."
+    gamma_term, gamma_note = parameter_energy(ptilde, Gi, Gamma)
     V = (e.T * P2 * e)[0] + gamma_term
     gain_syms = [
         *k_syms,

@@ -33,6 +33,7 @@ from ._options import OptionsError, SynthesisError
 from ._reference_model import block_companion, resolve_gains
 
 __all__ = [
+    "SYMBOLIC_GAMMA_MAX_Q",
     "Linearization",
     "Namer",
     "TrackingLaw",
@@ -40,10 +41,33 @@ __all__ = [
     "exact_number",
     "gains_for",
     "linearization",
+    "parameter_energy",
     "tracking_law",
 ]
 
 Matrix = sp.ImmutableMatrix
+
+
+#: ptilde^T Gamma ptilde is written with Gamma = adj(Gamma^{-1}) / det(Gamma^{-1}) in the
+#: runtime symbols up to this q (q = 4: ~450 operations; q = 6: ~47,000); above it,
+#: Gamma is the numeric inverse of the option's Gamma^{-1}.
+SYMBOLIC_GAMMA_MAX_Q = 4
+
+
+def parameter_energy(ptilde: Matrix, Gi: Matrix, Gamma: np.ndarray) -> tuple[sp.Expr, str]:
+    """``ptilde^T Gamma ptilde`` of the Lyapunov functions, and a note when it is numeric.
+
+    ``Gi`` holds the runtime symbols of Gamma^{-1}, so up to ``SYMBOLIC_GAMMA_MAX_Q``
+    Gamma is their adjugate over their determinant and V follows a batch over Gamma;
+    above it V uses the numeric ``Gamma`` of the options (the note says so).
+    """
+    q = Gi.shape[0]
+    if q <= SYMBOLIC_GAMMA_MAX_Q:
+        adj = Gi.adjugate(method="berkowitz")
+        return (ptilde.T * adj * ptilde)[0] / Gi.det(method="berkowitz"), ""
+    term = (ptilde.T * Matrix(np.asarray(Gamma, dtype=float).tolist()) * ptilde)[0]
+    return term, (f" V uses the numeric Gamma of the options (q = {q} > "
+                  f"{SYMBOLIC_GAMMA_MAX_Q}): a batch over Gamma^{{-1}} must rebuild it.")
 
 
 def exact_number(value: float) -> sp.Rational:

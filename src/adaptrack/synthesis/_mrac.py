@@ -69,7 +69,7 @@ import sympy as sp
 from ..geometry import Analysis, is_generically_zero
 from ..model import Plant
 from ._design import Design
-from ._law import Namer, gains_for, linearization, tracking_law
+from ._law import Namer, gains_for, linearization, parameter_energy, tracking_law
 from ._options import (
     SynthesisError,
     adaptation_options,
@@ -95,10 +95,6 @@ _ALLOWED = (
     "variant",
     "analysis",
 )
-# ptilde^T Gamma ptilde is written with Gamma = adj(Gamma^{-1}) / det(Gamma^{-1}) in the
-# runtime symbols up to this q (q = 4: ~450 operations; q = 6: ~47,000); above it,
-# Gamma is the numeric inverse of the option's Gamma^{-1}.
-_SYMBOLIC_GAMMA_MAX_Q = 4
 
 Matrix = sp.ImmutableMatrix
 
@@ -270,17 +266,7 @@ def mrac(
     Gamma_num = opt["Gamma"]
     Gi_num = np.linalg.inv(Gamma_num)
     Gi_num = (Gi_num + Gi_num.T) / 2
-    if q <= _SYMBOLIC_GAMMA_MAX_Q:
-        gamma_term = (ptilde.T * Gi.adjugate(method="berkowitz") * ptilde)[0] / Gi.det(
-            method="berkowitz"
-        )
-        gamma_note = ""
-    else:
-        gamma_term = (ptilde.T * Matrix(Gamma_num.tolist()) * ptilde)[0]
-        gamma_note = (
-            f" V uses the numeric Gamma of the options (q = {q} > "
-            f"{_SYMBOLIC_GAMMA_MAX_Q}): a batch over Gamma^{{-1}} must rebuild it."
-        )
+    gamma_term, gamma_note = parameter_energy(ptilde, Gi, Gamma_num)
     gain_syms = [
         *law.gain_symbols,
         *([a0_sym] if a0_sym is not None else []),

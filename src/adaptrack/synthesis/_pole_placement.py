@@ -82,8 +82,8 @@ import sympy as sp
 from ..geometry import Analysis, is_generically_zero
 from ..model import Plant
 from ._design import Design
-from ._law import Namer, gains_for, linearization, tracking_law
-from ._mrac import _SYMBOLIC_GAMMA_MAX_Q, _symmetric
+from ._law import Namer, gains_for, linearization, parameter_energy, tracking_law
+from ._mrac import _symmetric
 from ._options import (
     SynthesisError,
     adaptation_options,
@@ -271,14 +271,7 @@ def pole_placement(
         start += r
     control = law.control.xreplace(repl)
     rhs = Gi * (Yx.T * (P2 * e))
-    if q <= _SYMBOLIC_GAMMA_MAX_Q:
-        gamma_term = (ptilde.T * Gi.adjugate(method="berkowitz") * ptilde)[0] / Gi.det(
-            method="berkowitz"
-        )
-        gamma_note = ""
-    else:
-        gamma_term = (ptilde.T * Matrix(Gamma_num.tolist()) * ptilde)[0]
-        gamma_note = f" V uses the numeric Gamma (q = {q} > {_SYMBOLIC_GAMMA_MAX_Q})."
+    gamma_term, gamma_note = parameter_energy(ptilde, Gi, Gamma_num)
     V = (e.T * P2 * e)[0] + gamma_term
 
     gain_syms = [
