@@ -60,15 +60,16 @@ def hand_rhs():
         s8, c8 = np.sin(8 * t), np.cos(8 * t)
         Yd = np.array([s8, 8 * c8, -64 * s8, -512 * c8])
         s1, c1 = np.sin(x1), np.cos(x1)
-        yhat = np.array([x1, x2, -p1 * s1 - p2 * ks * (x1 - x3),
-                         -p1 * x2 * c1 - p2 * ks * (x2 - x4)])
+        yhat = np.array(
+            [x1, x2, -p1 * s1 - p2 * ks * (x1 - x3), -p1 * x2 * c1 - p2 * ks * (x2 - x4)]
+        )
         e = yhat - Yd
         cc = p1 * c1 + p2 * ks
-        alpha = (p1 * x2 * x2 * s1 + cc * (p1 * s1 + ks * p2 * (x1 - x3))
-                 + p2 * ks * ks * (x1 - x3) / J)
+        alpha = (
+            p1 * x2 * x2 * s1 + cc * (p1 * s1 + ks * p2 * (x1 - x3)) + p2 * ks * ks * (x1 - x3) / J
+        )
         u = (4096 * s8 + kg @ e - alpha) / (p2 * ks / J)
-        Yx = np.array([[0, 0], [-s1, -ks * (x1 - x3)], [0, 0],
-                       [s1 * cc, ks * (x1 - x3) * cc]])
+        Yx = np.array([[0, 0], [-s1, -ks * (x1 - x3)], [0, 0], [s1 * cc, ks * (x1 - x3) * cc]])
         Yp = np.array([[0, 0], [0, 0], [s1, ks * (x1 - x3)], [x2 * c1, ks * (x2 - x4)]])
         D = Yp @ Gi @ Yx.T
         dph = Gi @ Yx.T @ np.linalg.solve(P1, e)
@@ -104,18 +105,27 @@ def main() -> None:
     t0 = time.perf_counter()
     first = simulate(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0, options=opts)
     first_s = time.perf_counter() - t0
-    ours, traj = best(lambda: simulate(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL,
-                                       x0=x0, options=opts), max(args.repeats, 5))
-    print(f"adaptrack simulate: {ours * 1e3:.2f} ms/run (status {traj.status.name}, "
-          f"nfev {traj.nfev}; first call incl. compile or cache load {first_s:.2f} s)")
+    ours, traj = best(
+        lambda: simulate(
+            design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0, options=opts
+        ),
+        max(args.repeats, 5),
+    )
+    print(
+        f"adaptrack simulate: {ours * 1e3:.2f} ms/run (status {traj.status.name}, "
+        f"nfev {traj.nfev}; first call incl. compile or cache load {first_s:.2f} s)"
+    )
     assert first.status == traj.status
 
     rhs, z0 = hand_rhs()
-    scipy_s, sol = best(lambda: solve_ivp(rhs, (0, T_FINAL), z0, rtol=RTOL, atol=ATOL,
-                                          t_eval=T_EVAL), args.repeats)
+    scipy_s, sol = best(
+        lambda: solve_ivp(rhs, (0, T_FINAL), z0, rtol=RTOL, atol=ATOL, t_eval=T_EVAL), args.repeats
+    )
     err = np.abs(sol.y[:4].T - traj.x).max()
-    print(f"SciPy solve_ivp + hand NumPy RHS: {scipy_s * 1e3:.1f} ms/run (nfev {sol.nfev}; "
-          f"max |x_scipy - x_adaptrack| = {err:.2e})")
+    print(
+        f"SciPy solve_ivp + hand NumPy RHS: {scipy_s * 1e3:.1f} ms/run (nfev {sol.nfev}; "
+        f"max |x_scipy - x_adaptrack| = {err:.2e})"
+    )
 
     try:
         import control as ct
@@ -124,30 +134,62 @@ def main() -> None:
         print("python-control not installed (pip install control): baseline 1 skipped")
     ctrl_s = None
     if ct is not None:
-        sys_ = ct.nlsys(lambda t, z, u, params: rhs(t, z), None, inputs=0, states=len(z0),
-                        outputs=len(z0), name="ex631_closed_loop")
+        sys_ = ct.nlsys(
+            lambda t, z, u, params: rhs(t, z),
+            None,
+            inputs=0,
+            states=len(z0),
+            outputs=len(z0),
+            name="ex631_closed_loop",
+        )
 
         def run_ct():
-            return ct.input_output_response(sys_, T_EVAL, 0, z0, solve_ivp_method="RK45",
-                                            solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL})
+            return ct.input_output_response(
+                sys_,
+                T_EVAL,
+                0,
+                z0,
+                solve_ivp_method="RK45",
+                solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL},
+            )
 
         ctrl_s, _ = best(run_ct, args.repeats)
-        print(f"python-control nlsys + input_output_response: {ctrl_s * 1e3:.1f} ms/run "
-              f"(python-control {ct.__version__})")
+        print(
+            f"python-control nlsys + input_output_response: {ctrl_s * 1e3:.1f} ms/run "
+            f"(python-control {ct.__version__})"
+        )
 
     rng = np.random.default_rng(631)
     phat0s = PHAT0 * rng.uniform(0.8, 1.2, size=(args.batch, 2))
-    simulate_batch(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0s=[x0] * 2,
-                   phat0s=phat0s[:2], options=opts)  # compile the batch kernel first
-    batch_s, runs = best(lambda: simulate_batch(design, reference=ref, t_final=T_FINAL,
-                                                t_eval=T_EVAL, x0s=[x0] * args.batch,
-                                                phat0s=phat0s, options=opts), 1)
+    simulate_batch(
+        design,
+        reference=ref,
+        t_final=T_FINAL,
+        t_eval=T_EVAL,
+        x0s=[x0] * 2,
+        phat0s=phat0s[:2],
+        options=opts,
+    )  # compile the batch kernel first
+    batch_s, runs = best(
+        lambda: simulate_batch(
+            design,
+            reference=ref,
+            t_final=T_FINAL,
+            t_eval=T_EVAL,
+            x0s=[x0] * args.batch,
+            phat0s=phat0s,
+            options=opts,
+        ),
+        1,
+    )
     statuses = {}
     for r in runs:
         statuses[r.status.name] = statuses.get(r.status.name, 0) + 1
-    print(f"adaptrack simulate_batch: {args.batch} runs in {batch_s:.2f} s = "
-          f"{args.batch / batch_s:.0f} runs/s on {os.environ['NUMBA_NUM_THREADS']} threads "
-          f"(statuses {statuses})")
+    print(
+        f"adaptrack simulate_batch: {args.batch} runs in {batch_s:.2f} s = "
+        f"{args.batch / batch_s:.0f} runs/s on {os.environ['NUMBA_NUM_THREADS']} threads "
+        f"(statuses {statuses})"
+    )
     print("ratios (same process):")
     if ctrl_s is not None:
         print(f"  python-control / adaptrack single run: {ctrl_s / ours:.0f}x")

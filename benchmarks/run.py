@@ -80,8 +80,12 @@ print(json.dumps({{"after_imports_s": t1 - t0, "with_imports_s": time.time() - t
 def _child(cache_dir: str, t_final: float, variant: str = "theorem_3_4_1") -> dict:
     code = _CHILD.format(gamma=GAMMA, p0=P0, a0=A0, t_final=t_final, rtol=RTOL, atol=ATOL)
     start = time.time()
-    out = subprocess.run([sys.executable, "-c", code, cache_dir, repr(start), variant],
-                         check=True, capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-c", code, cache_dir, repr(start), variant],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -101,15 +105,19 @@ def measure(repeats: int, batch: int, log) -> dict:
         machine = _child(cache, T_FINAL, "theorem_3_6_1")  # another design, empty cache
         cold = _child(cache, T_FINAL)
         warm = _child(cache, 1e-3)
-    result.update(first_run_s=cold["after_imports_s"],
-                  first_run_with_imports_s=cold["with_imports_s"],
-                  first_run_cold_machine_s=machine["after_imports_s"],
-                  warm_start_s=warm["after_imports_s"],
-                  warm_start_with_imports_s=warm["with_imports_s"])
-    log(f"first run of a new design: {cold['after_imports_s']:.2f} s after imports "
+    result.update(
+        first_run_s=cold["after_imports_s"],
+        first_run_with_imports_s=cold["with_imports_s"],
+        first_run_cold_machine_s=machine["after_imports_s"],
+        warm_start_s=warm["after_imports_s"],
+        warm_start_with_imports_s=warm["with_imports_s"],
+    )
+    log(
+        f"first run of a new design: {cold['after_imports_s']:.2f} s after imports "
         f"({cold['with_imports_s']:.2f} s with them; on an empty cache, step loop "
         f"included: {machine['after_imports_s']:.2f} s); warm start to the first step: "
-        f"{warm['after_imports_s']:.2f} s ({warm['with_imports_s']:.2f} s)")
+        f"{warm['after_imports_s']:.2f} s ({warm['with_imports_s']:.2f} s)"
+    )
 
     plant = load_model("ex6_3_1")
     design = mrac(plant, poles=(-10.0,) * 4, Gamma=GAMMA, P0=P0, a0=A0, phat0=tuple(PHAT0))
@@ -118,59 +126,102 @@ def measure(repeats: int, batch: int, log) -> dict:
     special = SimOptions(rtol=RTOL, atol=ATOL, engine="specialized")
 
     def ours(options=special):
-        return simulate(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0,
-                        options=options)
+        return simulate(
+            design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0, options=options
+        )
 
     ours(), ours(opts)  # compile both engines
     single_s, traj = best(ours, max(5 * repeats, 10))
     generic_s, _ = best(lambda: ours(opts), max(5 * repeats, 10))
-    result.update(single_run_ms=single_s * 1e3, single_run_generic_ms=generic_s * 1e3,
-                  nfev=traj.nfev, status=traj.status.name)
-    log(f"adaptrack simulate: {single_s * 1e3:.2f} ms/run specialized, "
-        f"{generic_s * 1e3:.2f} ms/run generic (nfev {traj.nfev})")
+    result.update(
+        single_run_ms=single_s * 1e3,
+        single_run_generic_ms=generic_s * 1e3,
+        nfev=traj.nfev,
+        status=traj.status.name,
+    )
+    log(
+        f"adaptrack simulate: {single_s * 1e3:.2f} ms/run specialized, "
+        f"{generic_s * 1e3:.2f} ms/run generic (nfev {traj.nfev})"
+    )
 
     rhs, z0 = hand_rhs()
-    scipy_s, sol = best(lambda: solve_ivp(rhs, (0, T_FINAL), z0, rtol=RTOL, atol=ATOL,
-                                          t_eval=T_EVAL), repeats)
-    result.update(solve_ivp_numpy_ms=scipy_s * 1e3,
-                  single_speedup_vs_solve_ivp_numpy=scipy_s / single_s,
-                  single_speedup_vs_solve_ivp_numpy_generic=scipy_s / generic_s,
-                  max_abs_x_difference_vs_solve_ivp=float(np.abs(sol.y[:4].T - traj.x).max()))
+    scipy_s, sol = best(
+        lambda: solve_ivp(rhs, (0, T_FINAL), z0, rtol=RTOL, atol=ATOL, t_eval=T_EVAL), repeats
+    )
+    result.update(
+        solve_ivp_numpy_ms=scipy_s * 1e3,
+        single_speedup_vs_solve_ivp_numpy=scipy_s / single_s,
+        single_speedup_vs_solve_ivp_numpy_generic=scipy_s / generic_s,
+        max_abs_x_difference_vs_solve_ivp=float(np.abs(sol.y[:4].T - traj.x).max()),
+    )
     log(f"SciPy solve_ivp + NumPy RHS: {scipy_s * 1e3:.1f} ms/run (nfev {sol.nfev})")
     try:
         import control as ct
     except ImportError:
         log("python-control not installed (pip install -e '.[bench]'): that ratio is null")
-        result.update(python_control_ms=None, single_speedup_vs_python_control=None,
-                      single_speedup_vs_python_control_generic=None)
+        result.update(
+            python_control_ms=None,
+            single_speedup_vs_python_control=None,
+            single_speedup_vs_python_control_generic=None,
+        )
     else:
-        sys_ = ct.nlsys(lambda t, z, u, params: rhs(t, z), None, inputs=0, states=len(z0),
-                        outputs=len(z0), name="ex631_closed_loop")
-        ctrl_s, _ = best(lambda: ct.input_output_response(
-            sys_, T_EVAL, 0, z0, solve_ivp_method="RK45",
-            solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL}), repeats)
-        result.update(python_control_ms=ctrl_s * 1e3, python_control_version=ct.__version__,
-                      single_speedup_vs_python_control=ctrl_s / single_s,
-                      single_speedup_vs_python_control_generic=ctrl_s / generic_s)
+        sys_ = ct.nlsys(
+            lambda t, z, u, params: rhs(t, z),
+            None,
+            inputs=0,
+            states=len(z0),
+            outputs=len(z0),
+            name="ex631_closed_loop",
+        )
+        ctrl_s, _ = best(
+            lambda: ct.input_output_response(
+                sys_,
+                T_EVAL,
+                0,
+                z0,
+                solve_ivp_method="RK45",
+                solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL},
+            ),
+            repeats,
+        )
+        result.update(
+            python_control_ms=ctrl_s * 1e3,
+            python_control_version=ct.__version__,
+            single_speedup_vs_python_control=ctrl_s / single_s,
+            single_speedup_vs_python_control_generic=ctrl_s / generic_s,
+        )
         log(f"python-control: {ctrl_s * 1e3:.1f} ms/run")
 
     rng = np.random.default_rng(631)
     phat0s = PHAT0 * rng.uniform(0.8, 1.2, size=(batch, 2))
 
     def run_batch(k):  # the default (generic) engine
-        return simulate_batch(design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL,
-                              x0s=[x0] * k, phat0s=phat0s[:k], options=opts)
+        return simulate_batch(
+            design,
+            reference=ref,
+            t_final=T_FINAL,
+            t_eval=T_EVAL,
+            x0s=[x0] * k,
+            phat0s=phat0s[:k],
+            options=opts,
+        )
 
     run_batch(2)  # compile the parallel kernel first
     batch_s, runs = best(lambda: run_batch(batch), 2)
     statuses: dict[str, int] = {}
     for r in runs:
         statuses[r.status.name] = statuses.get(r.status.name, 0) + 1
-    result.update(batch_runs=batch, batch_s=batch_s, batch_runs_per_second=batch / batch_s,
-                  batch_statuses=statuses,
-                  batch_per_run_over_single=batch_s / batch / generic_s)
-    log(f"simulate_batch: {batch} runs in {batch_s:.2f} s = {batch / batch_s:.0f} runs/s "
-        f"on {result['numba_threads']} threads ({statuses})")
+    result.update(
+        batch_runs=batch,
+        batch_s=batch_s,
+        batch_runs_per_second=batch / batch_s,
+        batch_statuses=statuses,
+        batch_per_run_over_single=batch_s / batch / generic_s,
+    )
+    log(
+        f"simulate_batch: {batch} runs in {batch_s:.2f} s = {batch / batch_s:.0f} runs/s "
+        f"on {result['numba_threads']} threads ({statuses})"
+    )
     return result
 
 
@@ -185,8 +236,13 @@ def main() -> None:
     if args.json:
         print(json.dumps(result, indent=1))
     else:
-        for key in ("single_speedup_vs_python_control", "single_speedup_vs_solve_ivp_numpy",
-                    "batch_runs_per_second", "first_run_s", "warm_start_s"):
+        for key in (
+            "single_speedup_vs_python_control",
+            "single_speedup_vs_solve_ivp_numpy",
+            "batch_runs_per_second",
+            "first_run_s",
+            "warm_start_s",
+        ):
             value = result[key]
             print(f"{key}: {'n/a' if value is None else f'{value:.3g}'}")
 

@@ -21,13 +21,36 @@ try:  # the simulator is built in parallel; say so instead of failing to import
 except ImportError:  # pragma: no cover
     pytest.skip("adaptrack.sim is not available yet", allow_module_level=True)
 
-TOP_KEYS = {"scenario", "title", "quick", "t_final", "tail_fraction", "tail_definition",
-            "settle_band", "columns", "runs", "claims", "figures", "run_folder"}
+TOP_KEYS = {
+    "scenario",
+    "title",
+    "quick",
+    "t_final",
+    "tail_fraction",
+    "tail_definition",
+    "settle_band",
+    "columns",
+    "runs",
+    "claims",
+    "figures",
+    "run_folder",
+}
 LABELS = ["exact", "nonadaptive", "mrac", "pole_placement"]
 # the metrics of the table that analysis.metrics computes (same names)
-METRIC_COLUMNS = ("rms_e1", "max_abs_e1", "rms_e1_tail", "max_abs_e1_tail", "iae",
-                  "control_effort", "max_abs_u", "settling_time", "final_parameter_error",
-                  "final_phat", "true_p", "status")
+METRIC_COLUMNS = (
+    "rms_e1",
+    "max_abs_e1",
+    "rms_e1_tail",
+    "max_abs_e1_tail",
+    "iae",
+    "control_effort",
+    "max_abs_u",
+    "settling_time",
+    "final_parameter_error",
+    "final_phat",
+    "true_p",
+    "status",
+)
 
 
 def _same(a, b) -> bool:
@@ -81,8 +104,11 @@ def test_comparison_json_keys(compared):
     assert [r["label"] for r in data["runs"]] == LABELS
     assert all(list(r) == list(COLUMNS) for r in data["runs"])
     assert [c["claim"] for c in data["claims"]] == [
-        "exact-is-best", "nonadaptive-large-error", "adaptive-errors-converge",
-        "algorithm-II-better-transient"]
+        "exact-is-best",
+        "nonadaptive-large-error",
+        "adaptive-errors-converge",
+        "algorithm-II-better-transient",
+    ]
     assert data["figures"] == ["e1", "u", "phat"]
 
 
@@ -117,10 +143,12 @@ def test_bad_scenario_is_exit_2(tmp_path: Path, capsys):
 
 def test_bad_option_is_exit_2(tmp_path: Path, capsys):
     bad = tmp_path / "bad.toml"
-    bad.write_text('name = "b"\nplant = "ex3_8_1"\n[reference]\nkind = "constant"\nvalue = 1\n'
-                   "[simulation]\nt_final = 1.0\n"
-                   '[[design]]\nlabel = "e"\nmethod = "exact"\ngains = [-1.0, -2.0]\n'
-                   "Gamma = 3.0\n")
+    bad.write_text(
+        'name = "b"\nplant = "ex3_8_1"\n[reference]\nkind = "constant"\nvalue = 1\n'
+        "[simulation]\nt_final = 1.0\n"
+        '[[design]]\nlabel = "e"\nmethod = "exact"\ngains = [-1.0, -2.0]\n'
+        "Gamma = 3.0\n"
+    )
     assert main(["compare", str(bad), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Gamma" in err

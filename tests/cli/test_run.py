@@ -16,8 +16,18 @@ except ImportError:  # pragma: no cover
     pytest.skip("adaptrack.sim.simulate is not available yet", allow_module_level=True)
 
 METRIC_KEYS = {
-    "label", "design", "status", "status_reason", "rms_e1", "rms_e1_tail", "max_abs_e1_tail",
-    "control_effort", "final_phat", "true_p", "lyapunov_checked", "lyapunov_max_increase",
+    "label",
+    "design",
+    "status",
+    "status_reason",
+    "rms_e1",
+    "rms_e1_tail",
+    "max_abs_e1_tail",
+    "control_effort",
+    "final_phat",
+    "true_p",
+    "lyapunov_checked",
+    "lyapunov_max_increase",
     "lyapunov_ok",
 }
 FIRST_ORDER = """
@@ -77,7 +87,11 @@ def test_run_bundled_quick(tmp_path: Path, capsys):
     assert set(metrics) == {"scenario", "tail_fraction", "tail_definition", "runs"}
     assert [set(r) for r in metrics["runs"]] == [METRIC_KEYS] * 4
     assert [r["label"] for r in metrics["runs"]] == [
-        "mrac phat0=2", "mrac phat0=5", "mrac phat0=10", "exact"]
+        "mrac phat0=2",
+        "mrac phat0=5",
+        "mrac phat0=10",
+        "exact",
+    ]
     exact = metrics["runs"][-1]
     assert exact["lyapunov_checked"] is None and exact["lyapunov_ok"] is None
     assert all(r["lyapunov_checked"] is True for r in metrics["runs"][:3])
@@ -95,24 +109,29 @@ def test_run_bundled_quick(tmp_path: Path, capsys):
 
 def test_bad_scenario_exit_2_one_line(tmp_path: Path, capsys):
     bad = tmp_path / "bad.toml"
-    bad.write_text('name = "b"\nplant = "ex3_8_1"\n[reference]\nkind = "constant"\nvalue = 1\n'
-                   "[simulation]\nt_final = 1.0\nrtoll = 1e-6\n"
-                   '[[design]]\nlabel = "e"\nmethod = "exact"\ngains = [-1.0, -2.0]\n')
+    bad.write_text(
+        'name = "b"\nplant = "ex3_8_1"\n[reference]\nkind = "constant"\nvalue = 1\n'
+        "[simulation]\nt_final = 1.0\nrtoll = 1e-6\n"
+        '[[design]]\nlabel = "e"\nmethod = "exact"\ngains = [-1.0, -2.0]\n'
+    )
     assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert "bad.toml: simulation.rtoll: unknown key (did you mean 'rtol'?" in err
     assert main(["run", "no_such_scenario"]) == 2
-    assert "no scenario file or bundled scenario named 'no_such_scenario'" in \
-        capsys.readouterr().err
+    assert (
+        "no scenario file or bundled scenario named 'no_such_scenario'" in capsys.readouterr().err
+    )
 
 
 def test_synthesis_refusal_is_exit_2(tmp_path: Path, capsys):
     bad = tmp_path / "refused.toml"
-    bad.write_text('name = "r"\nplant = "ex3_8_1"\n[reference]\nkind = "constant"\nvalue = 1\n'
-                   "[simulation]\nt_final = 1.0\n"
-                   '[[design]]\nlabel = "m"\nmethod = "mrac"\ngains = [-1.0, -2.0]\n'
-                   "Gamma = [[1.0, 0.0], [0.0, 1.0]]\nP0 = 1.0\n")
+    bad.write_text(
+        'name = "r"\nplant = "ex3_8_1"\n[reference]\nkind = "constant"\nvalue = 1\n'
+        "[simulation]\nt_final = 1.0\n"
+        '[[design]]\nlabel = "m"\nmethod = "mrac"\ngains = [-1.0, -2.0]\n'
+        "Gamma = [[1.0, 0.0], [0.0, 1.0]]\nP0 = 1.0\n"
+    )
     assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "refused.toml: design 'm': mrac: Gamma must be 1 x 1" in err
@@ -150,9 +169,11 @@ def test_reproduce_quick(tmp_path: Path, capsys):
 
 def test_simulation_refusal_is_exit_2(tmp_path: Path, capsys):
     bad = tmp_path / "sat.toml"
-    bad.write_text('name = "s"\nplant = "ex3_8_1"\n[reference]\nkind = "constant"\nvalue = 1\n'
-                   "[simulation]\nt_final = 1.0\nu_min = 5.0\nu_max = -5.0\n"
-                   '[[design]]\nlabel = "e"\nmethod = "exact"\ngains = [-1.0, -2.0]\n')
+    bad.write_text(
+        'name = "s"\nplant = "ex3_8_1"\n[reference]\nkind = "constant"\nvalue = 1\n'
+        "[simulation]\nt_final = 1.0\nu_min = 5.0\nu_max = -5.0\n"
+        '[[design]]\nlabel = "e"\nmethod = "exact"\ngains = [-1.0, -2.0]\n'
+    )
     assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "sat.toml: simulation ('e'): " in err and "u_min" in err

@@ -70,11 +70,13 @@ backend = "numpy"
 
 
 def _scenario(name: str, plant: str, reference: str, x0: str, designs: str) -> str:
-    return (f'name = "{name}"\nplant = "plants/{plant}.toml"\n{reference}\n'
-            f"{_SIM}x0 = {x0}\n{designs}\n"
-            '[[claim]]\nid = "adaptive-beats-wrong"\ntext = "adaptation beats a wrong fixed '
-            'estimate"\ncheck = { kind = "better_than", a = "mrac", b = "wrong", '
-            'metric = "rms_e1_tail" }\n')
+    return (
+        f'name = "{name}"\nplant = "plants/{plant}.toml"\n{reference}\n'
+        f"{_SIM}x0 = {x0}\n{designs}\n"
+        '[[claim]]\nid = "adaptive-beats-wrong"\ntext = "adaptation beats a wrong fixed '
+        'estimate"\ncheck = { kind = "better_than", a = "mrac", b = "wrong", '
+        'metric = "rms_e1_tail" }\n'
+    )
 
 
 SISO_FULL_DESIGNS = """
@@ -158,16 +160,29 @@ Gamma = 50.0
 phat0 = [-1.0]
 """
 SINE = '[reference]\nkind = "sinusoid"\namplitude = 0.5\nfrequency = 1.0'
-TWO_SINES = ('[[reference]]\nkind = "sinusoid"\namplitude = 0.5\nfrequency = 1.0\n'
-             '[[reference]]\nkind = "sinusoid"\namplitude = 0.3\nfrequency = 0.7')
+TWO_SINES = (
+    '[[reference]]\nkind = "sinusoid"\namplitude = 0.5\nfrequency = 1.0\n'
+    '[[reference]]\nkind = "sinusoid"\namplitude = 0.3\nfrequency = 0.7'
+)
 
 CASES = {
-    "siso_full": (SISO_FULL, "unseen_siso_full", SINE, "[0.2, 0.0]", SISO_FULL_DESIGNS,
-                  [-1.5, 0.7]),
-    "siso_zero_dynamics": (SISO_ZERO_DYNAMICS, "unseen_siso_zd", SINE, "[0.2, 0.0, 0.0]",
-                           ZD_DESIGNS, [2.0]),
-    "two_input": (TWO_INPUT, "unseen_mimo", TWO_SINES, "[0.2, 0.0, 0.0, 0.0]", MIMO_DESIGNS,
-                  [0.8]),
+    "siso_full": (
+        SISO_FULL,
+        "unseen_siso_full",
+        SINE,
+        "[0.2, 0.0]",
+        SISO_FULL_DESIGNS,
+        [-1.5, 0.7],
+    ),
+    "siso_zero_dynamics": (
+        SISO_ZERO_DYNAMICS,
+        "unseen_siso_zd",
+        SINE,
+        "[0.2, 0.0, 0.0]",
+        ZD_DESIGNS,
+        [2.0],
+    ),
+    "two_input": (TWO_INPUT, "unseen_mimo", TWO_SINES, "[0.2, 0.0, 0.0, 0.0]", MIMO_DESIGNS, [0.8]),
 }
 
 
@@ -182,8 +197,9 @@ def test_every_method_runs_on_an_unseen_plant(tmp_path: Path, case: str, capsys)
     folder = tmp_path / "o" / f"{case}-compare"
     table = json.loads((folder / "comparison.json").read_text())
     runs = {r["label"]: r for r in table["runs"]}
-    assert set(runs) == {line.split('"')[1] for line in designs.splitlines()
-                         if line.startswith("label")}
+    assert set(runs) == {
+        line.split('"')[1] for line in designs.splitlines() if line.startswith("label")
+    }
     for label, run in runs.items():
         assert run["status"] == "OK", (label, run["status_reason"])
         if label in ("exact", "wrong"):

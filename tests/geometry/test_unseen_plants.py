@@ -125,7 +125,8 @@ def test_mimo_vector_relative_degree_and_zero_dynamics(tmp_path, capsys):
 def test_rank_drop_at_operating_point_is_undetermined():
     # x1' = x2^2 ... condition 1 rank: g = (0, 1), ad_f g = (-2 x2, 0): det = 2 x2,
     # full rank generically, rank 1 at the origin -> verdict None with the reason.
-    a = analyze(_model("""
+    a = analyze(
+        _model("""
         name = "drop"
         states = ["x1", "x2"]
         inputs = ["u"]
@@ -134,7 +135,8 @@ def test_rank_drop_at_operating_point_is_undetermined():
         x2 = "u"
         [outputs]
         y = "x1"
-    """))
+    """)
+    )
     lin = a.linearizability
     assert lin.rank == 2 and lin.rank_at_operating_point == 1
     assert a.feedback_linearizable is None

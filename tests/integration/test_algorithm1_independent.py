@@ -60,8 +60,15 @@ def test_ex_3_8_1_matches_independent_scipy_loop(phat0):
     k, Gamma, P0, a0 = (-100.0, -50.0), 0.1, 1.0, 1.0
     design = mrac(plant, gains=k, Gamma=Gamma, P0=P0, a0=a0, phat0=(phat0,))
     t_eval = np.linspace(0, 3, 61)
-    tr = simulate(design, reference=sinusoid(0.25, 2.0), t_final=3.0, t_eval=t_eval,
-                  x0=(0.1, 0.0), options=TIGHT, backend="numpy")
+    tr = simulate(
+        design,
+        reference=sinusoid(0.25, 2.0),
+        t_final=3.0,
+        t_eval=t_eval,
+        x0=(0.1, 0.0),
+        options=TIGHT,
+        backend="numpy",
+    )
     ref = _ex381_reference_loop(3.0, np.array([0.1, 0.0]), phat0, k, Gamma, P0, a0, t_eval)
     assert tr.ok and ref.success
     np.testing.assert_allclose(tr.x, ref.y[:2].T, rtol=0, atol=1e-6)
@@ -81,35 +88,49 @@ def _ex631_reference_loop(t_final, x0, phat0, kgain, Gamma, P0, a0, t_eval):
         p1, p2 = z[4:6]
         P1 = z[6:].reshape(4, 4)
         w = 8.0
-        Yd = np.array([np.sin(w * t), w * np.cos(w * t), -(w**2) * np.sin(w * t),
-                       -(w**3) * np.cos(w * t)])
+        Yd = np.array(
+            [np.sin(w * t), w * np.cos(w * t), -(w**2) * np.sin(w * t), -(w**3) * np.cos(w * t)]
+        )
         yd4 = w**4 * np.sin(w * t)
-        yhat = np.array([x1, x2, -p1 * np.sin(x1) - p2 * k_s * (x1 - x3),
-                         -p1 * x2 * np.cos(x1) - p2 * k_s * (x2 - x4)])  # (6.3.40)
+        yhat = np.array(
+            [
+                x1,
+                x2,
+                -p1 * np.sin(x1) - p2 * k_s * (x1 - x3),
+                -p1 * x2 * np.cos(x1) - p2 * k_s * (x2 - x4),
+            ]
+        )  # (6.3.40)
         e = yhat - Yd
         # alpha_hat = L_fhat yhat4 and beta_hat = L_g yhat4, differentiated by hand
-        alpha = (p1 * x2**2 * np.sin(x1)
-                 + (-p1 * np.cos(x1) - p2 * k_s) * (-p1 * np.sin(x1) - k_s * p2 * (x1 - x3))
-                 + p2 * k_s * k_s * (x1 - x3) / J)
+        alpha = (
+            p1 * x2**2 * np.sin(x1)
+            + (-p1 * np.cos(x1) - p2 * k_s) * (-p1 * np.sin(x1) - k_s * p2 * (x1 - x3))
+            + p2 * k_s * k_s * (x1 - x3) / J
+        )
         beta = p2 * k_s / J
         v = yd4 + np.dot(kgain, e)
         u = (v - alpha) / beta  # MATH.md erratum 19
         c = p1 * np.cos(x1) + p2 * k_s
-        Yx = np.array([[0, 0], [-np.sin(x1), -k_s * (x1 - x3)], [0, 0],
-                       [np.sin(x1) * c, k_s * (x1 - x3) * c]])  # (6.3.46)
-        Yp = -np.array([[0, 0], [0, 0], [-np.sin(x1), -k_s * (x1 - x3)],
-                        [-x2 * np.cos(x1), -k_s * (x2 - x4)]])  # (6.3.47), sign of (3.3.14)
+        Yx = np.array(
+            [[0, 0], [-np.sin(x1), -k_s * (x1 - x3)], [0, 0], [np.sin(x1) * c, k_s * (x1 - x3) * c]]
+        )  # (6.3.46)
+        Yp = -np.array(
+            [[0, 0], [0, 0], [-np.sin(x1), -k_s * (x1 - x3)], [-x2 * np.cos(x1), -k_s * (x2 - x4)]]
+        )  # (6.3.47), sign of (3.3.14)
         D = Yp @ Gi @ Yx.T
         Q1 = (a0 + 1) * np.eye(4) + D @ D.T
         dph = Gi @ Yx.T @ np.linalg.solve(P1, e)
         dP1 = P1 @ A1.T + A1 @ P1 + Q1
-        dx = [x2, -p_true[0] * np.sin(x1) - k_s * p_true[1] * (x1 - x3), x4,
-              (k_s * (x1 - x3) + u) / J]
+        dx = [
+            x2,
+            -p_true[0] * np.sin(x1) - k_s * p_true[1] * (x1 - x3),
+            x4,
+            (k_s * (x1 - x3) + u) / J,
+        ]
         return np.concatenate([dx, dph, dP1.ravel()])
 
     z0 = np.concatenate([x0, phat0, (P0 * np.eye(4)).ravel()])
-    return solve_ivp(rhs, (0, t_final), z0, rtol=1e-9, atol=1e-12, t_eval=t_eval,
-                     method="DOP853")
+    return solve_ivp(rhs, (0, t_final), z0, rtol=1e-9, atol=1e-12, t_eval=t_eval, method="DOP853")
 
 
 def test_ex_6_3_1_matches_independent_scipy_loop():
@@ -123,8 +144,15 @@ def test_ex_6_3_1_matches_independent_scipy_loop():
     design = mrac(plant, poles=(-10.0,) * 4, Gamma=Gamma, P0=P0, a0=a0, phat0=(12.0, 2.0))
     x0 = np.array([0.0, 8.0, 0.0, 8.0])  # start on the reference's velocity
     t_eval = np.linspace(0, 0.5, 26)
-    tr = simulate(design, reference=sinusoid(1.0, 8.0), t_final=0.5, t_eval=t_eval, x0=x0,
-                  options=TIGHT, backend="numpy")
+    tr = simulate(
+        design,
+        reference=sinusoid(1.0, 8.0),
+        t_final=0.5,
+        t_eval=t_eval,
+        x0=x0,
+        options=TIGHT,
+        backend="numpy",
+    )
     ref = _ex631_reference_loop(0.5, x0, np.array([12.0, 2.0]), kgain, Gamma, P0, a0, t_eval)
     assert tr.ok and ref.success
     scale = np.maximum(1.0, np.abs(ref.y[:4]).max(axis=1))

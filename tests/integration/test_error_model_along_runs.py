@@ -29,8 +29,14 @@ def test_exact_fl_error_is_expm_closed_form():
     A1 = np.asarray(design.A1, dtype=float)
     t_eval = np.linspace(0.0, 2.0, 41)
     rtol, atol = 1e-10, 1e-12
-    tr = simulate(design, reference=sinusoid(0.5, 2.0), t_final=2.0, t_eval=t_eval,
-                  x0=(0.3, -0.2, 0.1, 0.0), options=SimOptions(rtol=rtol, atol=atol))
+    tr = simulate(
+        design,
+        reference=sinusoid(0.5, 2.0),
+        t_final=2.0,
+        t_eval=t_eval,
+        x0=(0.3, -0.2, 0.1, 0.0),
+        options=SimOptions(rtol=rtol, atol=atol),
+    )
     assert tr.ok
     e0 = tr.e[0]
     closed = np.array([expm(A1 * t) @ e0 for t in t_eval])
@@ -46,8 +52,15 @@ def test_algorithm_1_error_model_along_the_run():
     h = 1e-5
     centers = np.linspace(0.2, 2.0, 10)
     t_eval = np.sort(np.concatenate([centers - h, centers, centers + h]))
-    tr = simulate(design, reference=ref, t_final=2.1, t_eval=t_eval, x0=(0.05, 0.0),
-                  options=SimOptions(rtol=1e-11, atol=1e-13), backend="numpy")
+    tr = simulate(
+        design,
+        reference=ref,
+        t_final=2.1,
+        t_eval=t_eval,
+        x0=(0.05, 0.0),
+        options=SimOptions(rtol=1e-11, atol=1e-13),
+        backend="numpy",
+    )
     assert tr.ok
     tr_idx = {round(t, 9): i for i, t in enumerate(tr.t)}
 

@@ -32,8 +32,14 @@ T_FINAL = 5.0
 
 
 def _run(design):
-    return simulate(design, reference=sinusoid(0.5, 1.0), t_final=T_FINAL, x0=[0.0, 0.0, 0.0],
-                    options=OPTS, backend="numpy")
+    return simulate(
+        design,
+        reference=sinusoid(0.5, 1.0),
+        t_final=T_FINAL,
+        x0=[0.0, 0.0, 0.0],
+        options=OPTS,
+        backend="numpy",
+    )
 
 
 @pytest.fixture(scope="module")
@@ -77,10 +83,12 @@ def test_dead_zone_freezes_the_estimates_inside_and_is_checked_outside():
     # stretch of the grid where |e| stays below e0 (up to the solver's error), and the
     # Lyapunov check covers only the samples with |e| >= 2 e0, where the law is whole.
     e0 = 0.02
-    d = mrac(load_model("ex3_8_1"), gains=[-100.0, -50.0], Gamma=0.1, P0=1.0, phat0=[2.0],
-             dead_zone=e0)
-    tr = simulate(d, reference=sinusoid(0.25, 2.0), t_final=4.0, x0=[0.0, 0.0],
-                  options=OPTS, backend="numpy")
+    d = mrac(
+        load_model("ex3_8_1"), gains=[-100.0, -50.0], Gamma=0.1, P0=1.0, phat0=[2.0], dead_zone=e0
+    )
+    tr = simulate(
+        d, reference=sinusoid(0.25, 2.0), t_final=4.0, x0=[0.0, 0.0], options=OPTS, backend="numpy"
+    )
     assert tr.ok, tr.reason
     norm = np.linalg.norm(tr.e, axis=1)
     inside = norm < e0

@@ -207,8 +207,17 @@ def _atan2(a: Tree, b: Tree) -> Tree:
     return f"atan2({a[0]}, {b[0]})", ref
 
 
-_NUMBERS = [("1", 1.0), ("2", 2.0), ("7", 7.0), ("0.5", 0.5), ("1.25", 1.25), ("3e-1", 0.3),
-            ("12.5E-1", 1.25), ("0.001", 0.001), ("pi", math.pi)]
+_NUMBERS = [
+    ("1", 1.0),
+    ("2", 2.0),
+    ("7", 7.0),
+    ("0.5", 0.5),
+    ("1.25", 1.25),
+    ("3e-1", 0.3),
+    ("12.5E-1", 1.25),
+    ("0.001", 0.001),
+    ("pi", math.pi),
+]
 _leaves = st.sampled_from("xyp").map(_leaf) | st.sampled_from(_NUMBERS).map(lambda n: _leaf(*n))
 
 
@@ -221,8 +230,6 @@ def _extend(children):
         st.builds(_function, st.sampled_from(sorted(set(FUNCTIONS) - {"atan2"})), children),
         st.builds(_atan2, children, children),
     )
-
-
 
 
 def _trees(depth: int):
@@ -245,8 +252,11 @@ def test_numeric_value_matches_independent_math_evaluation(tree):
             expected = reference(point)
         except (_Skip, ValueError, ZeroDivisionError, OverflowError):
             continue  # reference undefined, not finite or ill-conditioned here
-        got = complex(parse_expression(text, SYMS, field="f").evalf(
-            30, subs={SYMS[n]: sp.Rational(v) for n, v in point.items()}))
+        got = complex(
+            parse_expression(text, SYMS, field="f").evalf(
+                30, subs={SYMS[n]: sp.Rational(v) for n, v in point.items()}
+            )
+        )
         # The SymPy side is exact then evaluated to 30 digits; the reference is a few dozen
         # double-precision operations whose intermediates stay below 1e4 in magnitude and whose
         # conditioning is bounded by the guards above, so its error is far below 1e-9 (relative,
@@ -263,17 +273,79 @@ def test_numeric_value_matches_independent_math_evaluation(tree):
 HOSTILE = [
     "__import__('os').system('echo hi')",
     "().__class__.__bases__[0].__subclasses__()",
-    "x1.real", "lambda: 1", "[i for i in x1]", "{x1}", "x1 if x2 else p", "x1 < x2",
-    "x1 and x2", "'abc'", "f'{x1}'", "x1[0]", "sin(x1=1)", "sin(*x1)", "(x1 := 1)", "x1 // x2",
-    "x1 % x2", "x1 @ x2", "~x1", "x1 ^ x2", "x1 | x2", "x1 & x2", "x1 << 2", "not x1",
-    "2**1000000", "2**(3*40)", "9**9**9", "((9**99)**99)**99", "((x1*10**99)**9)**9",
-    "exp(exp(100))", "abs(sin(exp(exp(exp(100)))))", "sign(sin(exp(exp(100))))",
-    "(" * 5000 + "x1" + ")" * 5000, "(" * 300 + "x1" + ")" * 300, "-" * 100000 + "x1",
-    "-" * 5000 + "x1", "x1+" * 20000 + "x1", "x1+" * 3000 + "x1", "9" * 200, "1e999", "1e-999",
-    "", "   ", None, 3, b"x1", "exec", "eval('1')", "open('f')", "getattr(x1,'y')", "yield x1",
-    "await x1", "α", "ｘ1", "x1\0", "1j", "True", "None", "...", "[x1]", "(x1, x2)", "{1: 2}",
-    "sin", "p(x1)", "sin(x1)(x2)", "1/0", "x1/(2-2)", "log(0)", "0**-1", "tan(pi/2)",
-    "atan2(0, 0)", "*x1", "x1 = 1", "import os", "x1; x2",
+    "x1.real",
+    "lambda: 1",
+    "[i for i in x1]",
+    "{x1}",
+    "x1 if x2 else p",
+    "x1 < x2",
+    "x1 and x2",
+    "'abc'",
+    "f'{x1}'",
+    "x1[0]",
+    "sin(x1=1)",
+    "sin(*x1)",
+    "(x1 := 1)",
+    "x1 // x2",
+    "x1 % x2",
+    "x1 @ x2",
+    "~x1",
+    "x1 ^ x2",
+    "x1 | x2",
+    "x1 & x2",
+    "x1 << 2",
+    "not x1",
+    "2**1000000",
+    "2**(3*40)",
+    "9**9**9",
+    "((9**99)**99)**99",
+    "((x1*10**99)**9)**9",
+    "exp(exp(100))",
+    "abs(sin(exp(exp(exp(100)))))",
+    "sign(sin(exp(exp(100))))",
+    "(" * 5000 + "x1" + ")" * 5000,
+    "(" * 300 + "x1" + ")" * 300,
+    "-" * 100000 + "x1",
+    "-" * 5000 + "x1",
+    "x1+" * 20000 + "x1",
+    "x1+" * 3000 + "x1",
+    "9" * 200,
+    "1e999",
+    "1e-999",
+    "",
+    "   ",
+    None,
+    3,
+    b"x1",
+    "exec",
+    "eval('1')",
+    "open('f')",
+    "getattr(x1,'y')",
+    "yield x1",
+    "await x1",
+    "α",
+    "ｘ1",
+    "x1\0",
+    "1j",
+    "True",
+    "None",
+    "...",
+    "[x1]",
+    "(x1, x2)",
+    "{1: 2}",
+    "sin",
+    "p(x1)",
+    "sin(x1)(x2)",
+    "1/0",
+    "x1/(2-2)",
+    "log(0)",
+    "0**-1",
+    "tan(pi/2)",
+    "atan2(0, 0)",
+    "*x1",
+    "x1 = 1",
+    "import os",
+    "x1; x2",
 ]
 
 
@@ -308,8 +380,30 @@ def test_module_never_calls_code_running_functions():
     assert not used & forbidden
 
 
-PYTHONISH = ["x", "p", "(", ")", "+", "-", "*", "/", "**", "sin", "__import__", ".", "[", "]",
-             "lambda", ":", "1e308", "9", "'", ",", "=", " "]
+PYTHONISH = [
+    "x",
+    "p",
+    "(",
+    ")",
+    "+",
+    "-",
+    "*",
+    "/",
+    "**",
+    "sin",
+    "__import__",
+    ".",
+    "[",
+    "]",
+    "lambda",
+    ":",
+    "1e308",
+    "9",
+    "'",
+    ",",
+    "=",
+    " ",
+]
 
 
 @settings(max_examples=300, deadline=None)
@@ -330,8 +424,9 @@ EXTREME = ["0", "1", "2", "100", "1e308", "1e-300", "9" * 99, "0x" + "f" * 98, "
 
 def _hostile_extend(children):
     return st.one_of(
-        st.builds("({1}){0}({2})".format, st.sampled_from(["+", "-", "*", "/", "**"]),
-                  children, children),
+        st.builds(
+            "({1}){0}({2})".format, st.sampled_from(["+", "-", "*", "/", "**"]), children, children
+        ),
         st.builds("{}({})".format, st.sampled_from(sorted(set(FUNCTIONS) - {"atan2"})), children),
         st.builds("atan2({}, {})".format, children, children),
         children.map("-({})".format),
@@ -376,11 +471,13 @@ def test_unknown_function_message():
 
 @pytest.mark.parametrize(
     ("text", "expected"),
-    [("x1 +* 2", "invalid syntax: invalid syntax at column 5"),
-     ("   x1 +* 2", "invalid syntax: invalid syntax at column 8"),
-     ("x1 + (", "invalid syntax: '(' was never closed at column 6"),
-     ("(x1 +\n +* 2)", "invalid syntax: invalid syntax at line 2, column 3"),
-     ("x1\0", "invalid syntax: null character at column 3")],
+    [
+        ("x1 +* 2", "invalid syntax: invalid syntax at column 5"),
+        ("   x1 +* 2", "invalid syntax: invalid syntax at column 8"),
+        ("x1 + (", "invalid syntax: '(' was never closed at column 6"),
+        ("(x1 +\n +* 2)", "invalid syntax: invalid syntax at line 2, column 3"),
+        ("x1\0", "invalid syntax: null character at column 3"),
+    ],
     ids=short,
 )
 def test_syntax_error_message(text, expected):
@@ -389,21 +486,43 @@ def test_syntax_error_message(text, expected):
 
 @pytest.mark.parametrize(
     ("text", "what"),
-    [("x1.real", "attribute access"), ("lambda: 1", "lambda"),
-     ("[i for i in x1]", "comprehension"), ("x1[0]", "subscript"),
-     ("sin(x1=1)", "keyword argument"), ("x1 < x2", "comparison"),
-     ("x1 or x2", "boolean operator"), ("x1 if x2 else p", "conditional expression"),
-     ("'abc'", "string literal"), ("sin(x1)(x2)", "call of a non-name"),
-     ("__import__('os').system('x')", "call of a non-name"),
-     ("sin(*x1)", "starred argument"), ("(x1 := 1)", "walrus"), ("f'{x1}'", "f-string"),
-     ("x1 // x2", "floor division //"), ("x1 % x2", "modulo %"),
-     ("x1 @ x2", "matrix multiplication @"), ("x1 & x2", "bitwise and &"),
-     ("x1 | x2", "bitwise or |"), ("x1 ^ x2", "bitwise xor ^ (use ** for powers)"),
-     ("x1 << 1", "shift <<"), ("x1 >> 1", "shift >>"), ("~x1", "bitwise not ~"),
-     ("not x1", "boolean not"), ("{x1}", "set display"), ("[x1]", "list display"),
-     ("(x1, x2)", "tuple"), ("{1: 2}", "dict display"), ("await x1", "await"),
-     ("1j", "complex literal"), ("True", "boolean literal"), ("None", "None"),
-     ("b'x'", "bytes literal"), ("...", "Ellipsis"), ("x1[1:2]", "subscript")],
+    [
+        ("x1.real", "attribute access"),
+        ("lambda: 1", "lambda"),
+        ("[i for i in x1]", "comprehension"),
+        ("x1[0]", "subscript"),
+        ("sin(x1=1)", "keyword argument"),
+        ("x1 < x2", "comparison"),
+        ("x1 or x2", "boolean operator"),
+        ("x1 if x2 else p", "conditional expression"),
+        ("'abc'", "string literal"),
+        ("sin(x1)(x2)", "call of a non-name"),
+        ("__import__('os').system('x')", "call of a non-name"),
+        ("sin(*x1)", "starred argument"),
+        ("(x1 := 1)", "walrus"),
+        ("f'{x1}'", "f-string"),
+        ("x1 // x2", "floor division //"),
+        ("x1 % x2", "modulo %"),
+        ("x1 @ x2", "matrix multiplication @"),
+        ("x1 & x2", "bitwise and &"),
+        ("x1 | x2", "bitwise or |"),
+        ("x1 ^ x2", "bitwise xor ^ (use ** for powers)"),
+        ("x1 << 1", "shift <<"),
+        ("x1 >> 1", "shift >>"),
+        ("~x1", "bitwise not ~"),
+        ("not x1", "boolean not"),
+        ("{x1}", "set display"),
+        ("[x1]", "list display"),
+        ("(x1, x2)", "tuple"),
+        ("{1: 2}", "dict display"),
+        ("await x1", "await"),
+        ("1j", "complex literal"),
+        ("True", "boolean literal"),
+        ("None", "None"),
+        ("b'x'", "bytes literal"),
+        ("...", "Ellipsis"),
+        ("x1[1:2]", "subscript"),
+    ],
 )
 def test_unsupported_syntax_message(text, what):
     assert message(text) == f"{FIELD}: unsupported syntax: {what}"
@@ -411,28 +530,34 @@ def test_unsupported_syntax_message(text, what):
 
 @pytest.mark.parametrize(
     ("text", "expected"),
-    [("atan2(x1)", "function 'atan2' takes 2 arguments, got 1"),
-     ("atan2(x1, x2, p)", "function 'atan2' takes 2 arguments, got 3"),
-     ("sin(x1, x2)", "function 'sin' takes 1 argument, got 2"),
-     ("sqrt()", "function 'sqrt' takes 1 argument, got 0"),
-     ("sin", "function 'sin' used without a call"),
-     ("", "empty expression"), (" \t\n ", "empty expression"),
-     ("x" * 12000, "expression too long (12000 characters, limit 10000)"),
-     ("-" * 101 + "x1", "expression nested too deeply (limit 100)"),
-     ("(" * 201 + "x1" + ")" * 201, "expression nested too deeply (limit 100)"),
-     ("+".join(["x1*x2"] * 1400), "expression too large (over 5000 nodes)"),
-     ("2**1000000", "exponent 1000000 too large (limit 100)"),
-     ("2**(3*40)", "exponent 120 too large (limit 100)"),
-     ("x1**-101", "exponent -101 too large (limit 100)"),
-     ("2**(40*pi)", "exponent 40*pi too large (limit 100)"),
-     ("9" * 101, "numeric literal too long (101 characters, limit 100)"),
-     ("1e999", "numeric literal out of range: 1e999"),
-     ("1/0", "division by zero"), ("x1/(2-2)", "division by zero"),
-     ("x1/(x2-x2)", "division by zero"),
-     ("log(0)", "expression is not finite"), ("0**-1", "expression is not finite"),
-     ("atan2(0, 0)", "expression is not finite"), ("1/log(0)", "expression is not finite"),
-     ("exp(exp(100))", "numeric value out of range: exp(exp(100))"),
-     ("(x1*10**99)**21", "power too large (about 6909 bits, limit 2048)")],
+    [
+        ("atan2(x1)", "function 'atan2' takes 2 arguments, got 1"),
+        ("atan2(x1, x2, p)", "function 'atan2' takes 2 arguments, got 3"),
+        ("sin(x1, x2)", "function 'sin' takes 1 argument, got 2"),
+        ("sqrt()", "function 'sqrt' takes 1 argument, got 0"),
+        ("sin", "function 'sin' used without a call"),
+        ("", "empty expression"),
+        (" \t\n ", "empty expression"),
+        ("x" * 12000, "expression too long (12000 characters, limit 10000)"),
+        ("-" * 101 + "x1", "expression nested too deeply (limit 100)"),
+        ("(" * 201 + "x1" + ")" * 201, "expression nested too deeply (limit 100)"),
+        ("+".join(["x1*x2"] * 1400), "expression too large (over 5000 nodes)"),
+        ("2**1000000", "exponent 1000000 too large (limit 100)"),
+        ("2**(3*40)", "exponent 120 too large (limit 100)"),
+        ("x1**-101", "exponent -101 too large (limit 100)"),
+        ("2**(40*pi)", "exponent 40*pi too large (limit 100)"),
+        ("9" * 101, "numeric literal too long (101 characters, limit 100)"),
+        ("1e999", "numeric literal out of range: 1e999"),
+        ("1/0", "division by zero"),
+        ("x1/(2-2)", "division by zero"),
+        ("x1/(x2-x2)", "division by zero"),
+        ("log(0)", "expression is not finite"),
+        ("0**-1", "expression is not finite"),
+        ("atan2(0, 0)", "expression is not finite"),
+        ("1/log(0)", "expression is not finite"),
+        ("exp(exp(100))", "numeric value out of range: exp(exp(100))"),
+        ("(x1*10**99)**21", "power too large (about 6909 bits, limit 2048)"),
+    ],
     ids=short,
 )
 def test_other_messages(text, expected):

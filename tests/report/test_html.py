@@ -19,8 +19,18 @@ from adaptrack.scenarios._specs import SensitivitySpec
 from scenarios.fakes import fake_result
 
 METRIC_KEYS = {
-    "label", "design", "status", "status_reason", "rms_e1", "rms_e1_tail", "max_abs_e1_tail",
-    "control_effort", "final_phat", "true_p", "lyapunov_checked", "lyapunov_max_increase",
+    "label",
+    "design",
+    "status",
+    "status_reason",
+    "rms_e1",
+    "rms_e1_tail",
+    "max_abs_e1_tail",
+    "control_effort",
+    "final_phat",
+    "true_p",
+    "lyapunov_checked",
+    "lyapunov_max_increase",
     "lyapunov_ok",
 }
 
@@ -38,8 +48,9 @@ def test_run_folder_contract(tmp_path: Path):
     ad = next(r for r in m["runs"] if r["label"] == "ad phat0=2")
     assert ad["lyapunov_checked"] is True and ad["lyapunov_ok"] is True
     manifest = json.loads((folder / "manifest.json").read_text())
-    assert {"versions", "python", "platform", "git_revision", "kernel_cache_keys",
-            "seeds"} <= set(manifest)
+    assert {"versions", "python", "platform", "git_revision", "kernel_cache_keys", "seeds"} <= set(
+        manifest
+    )
     assert set(manifest["versions"]) >= {"adaptrack", "numpy", "sympy", "numba"}
     assert (folder / "data" / "ad_phat0_2.nc").is_file()
     config = json.loads((folder / "config.json").read_text())
@@ -56,8 +67,12 @@ def test_matplotlib_is_loaded_only_to_draw():
         "assert 'matplotlib' not in sys.modules, 'matplotlib imported eagerly'\n"
     )
     src = str(Path(adaptrack.__file__).parents[1])
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": src})
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": src},
+    )
     assert out.returncode == 0, out.stderr
 
 
@@ -79,8 +94,10 @@ def test_figures_and_report(tmp_path: Path):
 def test_sensitivity_table_and_escaping():
     base = fake_result()
     run = base.runs[0]
-    points = tuple(SensitivityPoint(Gamma=g, P0_scale=1.0, run=run, verdicts={"conv": "holds"})
-                   for g in (0.1, 1.0))
+    points = tuple(
+        SensitivityPoint(Gamma=g, P0_scale=1.0, run=run, verdicts={"conv": "holds"})
+        for g in (0.1, 1.0)
+    )
     spec = SensitivitySpec(design="ad", Gamma=(0.1, 1.0), P0_scale=(1.0,), claims=("conv",))
     sens = dataclasses.replace(base.scenario, sensitivity=spec)
     result = dataclasses.replace(base, sensitivity=points, scenario=sens)

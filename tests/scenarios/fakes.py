@@ -58,22 +58,48 @@ check = { kind = "manual", reason = "a matter of taste", runs = "ad" }
 """
 
 
-def trajectory(label: str, *, decay: float, adaptive: bool, status: Status = Status.OK,
-               n: int = 501, t_final: float = 10.0, phat_final: float = 1.0) -> Trajectory:
+def trajectory(
+    label: str,
+    *,
+    decay: float,
+    adaptive: bool,
+    status: Status = Status.OK,
+    n: int = 501,
+    t_final: float = 10.0,
+    phat_final: float = 1.0,
+) -> Trajectory:
     t = np.linspace(0.0, t_final, n)
     e1 = 0.1 * np.exp(-decay * t) * np.sin(2 * t) + (0.0 if decay > 0 else 0.05 * np.sin(2 * t))
     e = np.column_stack([e1, np.gradient(e1, t)])
     y_d = 0.25 * np.sin(2 * t)
-    phat = (np.column_stack([phat_final + (2.0 - phat_final) * np.exp(-t)]) if adaptive
-            else np.zeros((n, 0)))
+    phat = (
+        np.column_stack([phat_final + (2.0 - phat_final) * np.exp(-t)])
+        if adaptive
+        else np.zeros((n, 0))
+    )
     V = 10 * np.exp(-t) if adaptive else None
     return Trajectory(
-        t=t, x=np.column_stack([y_d + e1, np.cos(t)]), c=phat, u=np.column_stack([np.sin(t)]),
-        y=(y_d + e1)[:, None], y_d=y_d[:, None], r=y_d[:, None], e=e, phat=phat, V=V,
-        guard=np.ones(n), status=status, reason="" if status == Status.OK else "diverged",
-        t_stop=float(t[-1]), state_names=("x1", "x2"), input_names=("u",),
-        output_names=("y",), controller_names=("p_hat",) if adaptive else (),
-        parameter_names=("p",) if adaptive else (), true_parameters=(1.0,), label=label,
+        t=t,
+        x=np.column_stack([y_d + e1, np.cos(t)]),
+        c=phat,
+        u=np.column_stack([np.sin(t)]),
+        y=(y_d + e1)[:, None],
+        y_d=y_d[:, None],
+        r=y_d[:, None],
+        e=e,
+        phat=phat,
+        V=V,
+        guard=np.ones(n),
+        status=status,
+        reason="" if status == Status.OK else "diverged",
+        t_stop=float(t[-1]),
+        state_names=("x1", "x2"),
+        input_names=("u",),
+        output_names=("y",),
+        controller_names=("p_hat",) if adaptive else (),
+        parameter_names=("p",) if adaptive else (),
+        true_parameters=(1.0,),
+        label=label,
         settings={"rtol": 1e-8, "atol": 1e-10},
     )
 
@@ -82,8 +108,16 @@ def run_result(spec, traj: Trajectory) -> RunResult:
     from adaptrack.scenarios._run import _extra
 
     m = metrics(traj)
-    return RunResult(spec=spec, design=None, trajectory=traj, metrics=m, extra=_extra(traj, m),
-                     lyapunov=lyapunov_check(traj), seconds=0.01, kernel_key="fake")
+    return RunResult(
+        spec=spec,
+        design=None,
+        trajectory=traj,
+        metrics=m,
+        extra=_extra(traj, m),
+        lyapunov=lyapunov_check(traj),
+        seconds=0.01,
+        kernel_key="fake",
+    )
 
 
 def fake_result(*, good: bool = True, text: str = SCENARIO) -> ScenarioResult:
@@ -91,8 +125,11 @@ def fake_result(*, good: bool = True, text: str = SCENARIO) -> ScenarioResult:
     s = parse_scenario(text, filename="fake.toml")
     runs = {}
     for spec in s.designs:
-        traj = trajectory(spec.label, decay=(2.0 if good else 0.0) if spec.adaptive else 0.0,
-                          adaptive=spec.adaptive)
+        traj = trajectory(
+            spec.label,
+            decay=(2.0 if good else 0.0) if spec.adaptive else 0.0,
+            adaptive=spec.adaptive,
+        )
         runs[spec.label] = run_result(spec, traj)
     claims = tuple(evaluate_claim(c, runs) for c in s.claims)
     return ScenarioResult(scenario=s, runs=tuple(runs.values()), claims=claims, seconds=0.1)

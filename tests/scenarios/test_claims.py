@@ -78,14 +78,20 @@ def test_lyapunov_rise_is_caught():
         ('{ kind = "tail_rms_below", run = "fixed", value = 1.0 }', HOLDS),
         ('{ kind = "tail_rms_below", runs = "all", value = 1e-6 }', NOT_HOLDS),
         ('{ kind = "metric_above", runs = "fixed", metric = "rms_e1_tail", above = 0.01 }', HOLDS),
-        ('{ kind = "metric_below", runs = "all-nonadaptive", metric = "max_abs_e2_tail", '
-         "below = 1e-6 }", NOT_HOLDS),
+        (
+            '{ kind = "metric_below", runs = "all-nonadaptive", metric = "max_abs_e2_tail", '
+            "below = 1e-6 }",
+            NOT_HOLDS,
+        ),
         ('{ kind = "bounded", runs = "all", signal = "x", below = 10.0 }', HOLDS),
         ('{ kind = "parameters_converge", runs = "ad", rtol = 0.01 }', HOLDS),
         ('{ kind = "parameters_converge", runs = "fixed", rtol = 0.01 }', UNCLEAR),
         ('{ kind = "lyapunov_ok", runs = "fixed" }', UNCLEAR),
-        ('{ kind = "all_of", checks = [{ kind = "lyapunov_ok", runs = "ad" }, '
-         '{ kind = "tail_rms_below", runs = "fixed", value = 1e-9 }] }', NOT_HOLDS),
+        (
+            '{ kind = "all_of", checks = [{ kind = "lyapunov_ok", runs = "ad" }, '
+            '{ kind = "tail_rms_below", runs = "fixed", value = 1e-9 }] }',
+            NOT_HOLDS,
+        ),
     ],
 )
 def test_check_kinds(check, verdict):
@@ -96,7 +102,9 @@ def test_check_kinds(check, verdict):
 
 
 def test_tail_rms_below_needs_one_selector():
-    text = SCENARIO.replace('{ kind = "lyapunov_ok", runs = "all-adaptive" }',
-                            '{ kind = "tail_rms_below", value = 1.0 }')
+    text = SCENARIO.replace(
+        '{ kind = "lyapunov_ok", runs = "all-adaptive" }',
+        '{ kind = "tail_rms_below", value = 1.0 }',
+    )
     with pytest.raises(ValueError, match=r"claim\[2\]\.check: give exactly one of run, runs"):
         parse_scenario(text, filename="x.toml")

@@ -73,8 +73,9 @@ def _ae_trajectory(label: str, *, amp: float, rate: float, status: Status = Stat
     s = e + eta - eps - xi
     c = np.column_stack([ph, Sig, w, eta, s])
     names = ("p_hat", "Sigma_1_1", "Sigma_2_1", "w_1", "w_2", "eta_1", "eta_2", "s_1", "s_2")
-    return dataclasses.replace(base, c=c, phat=ph[:, None], controller_names=names,
-                               design="augmented_error")
+    return dataclasses.replace(
+        base, c=c, phat=ph[:, None], controller_names=names, design="augmented_error"
+    )
 
 
 def _scenario(check: str):
@@ -103,12 +104,14 @@ def test_signals_match_the_closed_forms():
     traj = _ae_trajectory("x", amp=0.2, rate=1.0)
     t, eps = run_signal(traj, "epsilon")
     np.testing.assert_array_equal(t, TGRID)
-    np.testing.assert_allclose(eps, np.linalg.norm(_eps(TGRID, 0.2), axis=1), rtol=1e-12,
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        eps, np.linalg.norm(_eps(TGRID, 0.2), axis=1), rtol=1e-12, atol=1e-15
+    )
     _, xi = run_signal(traj, "xi")
     Sig = np.column_stack([0.1 * np.sin(TGRID), 0.05 * np.cos(TGRID)])
-    np.testing.assert_allclose(xi, np.linalg.norm(Sig * np.exp(-TGRID)[:, None], axis=1),
-                               atol=1e-14)
+    np.testing.assert_allclose(
+        xi, np.linalg.norm(Sig * np.exp(-TGRID)[:, None], axis=1), atol=1e-14
+    )
     # phat' = -e^{-t}; second-order differences on a 0.01 grid: error ~ h^2/6 |phat'''|
     _, rate = run_signal(traj, "phat_dot")
     assert np.abs(rate[1:-1] - np.exp(-TGRID[1:-1])).max() < 2e-5
@@ -142,18 +145,23 @@ def test_tail_window_numbers():
     assert rec["ratio"] == pytest.approx(np.exp(-8.0), rel=1e-12)
     # a threshold just below the closed-form value fails it
     below = f"{expect * 0.99:.6e}"
-    v = _decide('{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = '
-                + below + " }")
+    v = _decide(
+        '{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = ' + below + " }"
+    )
     assert v.verdict == NOT_HOLDS
 
 
 def test_settle_moves_the_window_after_adaptation_ends():
     # phat' = -0.5 e^{-0.5 t} (rate 0.5): |phat'| < 1e-2 for good after t = 2 ln 50 = 7.824
     # (grid 7.83), before the tail start 8: the window stays [8, 10]
-    chk = ('{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = 1e-3, '
-           'settle = SET, shrink = 1e-2 }')
-    v = evaluate_claim(_scenario(chk.replace("SET", "1e-2")).claims[0],
-                       _runs(_scenario(chk.replace("SET", "1e-2")), rate=0.5))
+    chk = (
+        '{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = 1e-3, '
+        "settle = SET, shrink = 1e-2 }"
+    )
+    v = evaluate_claim(
+        _scenario(chk.replace("SET", "1e-2")).claims[0],
+        _runs(_scenario(chk.replace("SET", "1e-2")), rate=0.5),
+    )
     rec = v.values["epsilon"]["ae phat0=2"]
     assert v.verdict == HOLDS, v.summary
     assert rec["adaptation_end"] == pytest.approx(7.83, abs=1e-12)
@@ -176,8 +184,7 @@ def test_shrink_and_stopped_runs_and_missing_signal():
     assert _decide(chk).verdict == NOT_HOLDS  # xi ratio ~ e^{-8} > 1e-9
     ok = '{ kind = "signal_vanishes", runs = "ae", signal = "xi", below = 1.0 }'
     assert _decide(ok).verdict == HOLDS
-    stopped = _decide(ok, **{"ae phat0=5": {"amp": 0.2, "rate": 1.0,
-                                             "status": Status.STATE_BOUND}})
+    stopped = _decide(ok, **{"ae phat0=5": {"amp": 0.2, "rate": 1.0, "status": Status.STATE_BOUND}})
     assert stopped.verdict == NOT_HOLDS and "stopped: STATE_BOUND" in stopped.summary
     v = _decide('{ kind = "signal_vanishes", runs = "ad", signal = "epsilon", below = 1.0 }')
     assert v.verdict == UNCLEAR and "no signal 'epsilon'" in v.summary
@@ -185,25 +192,32 @@ def test_shrink_and_stopped_runs_and_missing_signal():
     assert v.verdict == HOLDS
 
 
-@pytest.mark.parametrize("bad,key", [
-    ('{ kind = "signal_vanishes", runs = "ae", signal = "zeta", below = 1.0 }', "signal"),
-    ('{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = -1.0 }', "below"),
-    ('{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = 1.0, settle = 0 }',
-     "settle"),
-    ('{ kind = "signal_vanishes", runs = "ae", signal = "epsilon" }', "below"),
-])
+@pytest.mark.parametrize(
+    "bad,key",
+    [
+        ('{ kind = "signal_vanishes", runs = "ae", signal = "zeta", below = 1.0 }', "signal"),
+        ('{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = -1.0 }', "below"),
+        (
+            '{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = 1.0, settle = 0 }',  # noqa: E501
+            "settle",
+        ),
+        ('{ kind = "signal_vanishes", runs = "ae", signal = "epsilon" }', "below"),
+    ],
+)
 def test_bad_checks_are_refused(bad, key):
     with pytest.raises(ScenarioError, match=key):
         _scenario(bad)
 
 
 def test_epsilon_metrics_in_extra():
-    s = _scenario('{ kind = "metric_below", runs = "ae", metric = "max_abs_epsilon_tail", '
-                  "below = 1e-4 }")
+    s = _scenario(
+        '{ kind = "metric_below", runs = "ae", metric = "max_abs_epsilon_tail", below = 1e-4 }'
+    )
     runs = _runs(s)
     r = runs["ae phat0=2"]
-    assert r.value("max_abs_epsilon_tail") == pytest.approx(0.2 * np.exp(-8.0) * np.sqrt(1.25),
-                                                            rel=1e-12)
+    assert r.value("max_abs_epsilon_tail") == pytest.approx(
+        0.2 * np.exp(-8.0) * np.sqrt(1.25), rel=1e-12
+    )
     assert runs["ad"].value("max_abs_epsilon") is None
     assert evaluate_claim(s.claims[0], runs).verdict == HOLDS
 
@@ -246,17 +260,18 @@ def test_real_run_filter_init_and_epsilon(init):
     assert run.ok
     c, e = traj.c, traj.e
     # s(0): e(0) = (x1 - yd(0), phat sin x2 - yd'(0)) = (0, -0.5), or 0
-    np.testing.assert_allclose(c[0, -2:], [0.0, -0.5] if init == "error" else [0.0, 0.0],
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        c[0, -2:], [0.0, -0.5] if init == "error" else [0.0, 0.0], atol=1e-15
+    )
     # epsilon = Sigma phat - w from the layout (phat, Sigma_1, Sigma_2, w_1, w_2, eta, s)
     eps = c[:, 1:3] * c[:, :1] - c[:, 3:5]
     v = res.claims[0]
     rec = v.values["epsilon"]["ae"]
     tail = traj.t >= 0.8
-    assert rec["window_max"] == pytest.approx(np.linalg.norm(eps[tail], axis=1).max(),
-                                              rel=1e-12)
-    assert run.value("max_abs_epsilon") == pytest.approx(np.linalg.norm(eps, axis=1).max(),
-                                                         rel=1e-12)
+    assert rec["window_max"] == pytest.approx(np.linalg.norm(eps[tail], axis=1).max(), rel=1e-12)
+    assert run.value("max_abs_epsilon") == pytest.approx(
+        np.linalg.norm(eps, axis=1).max(), rel=1e-12
+    )
     assert np.abs(eps).max() > 1e-3  # epsilon is not identically zero
     # xi = Sigma ptilde (4.3.18) exactly when s(0) = e(0), up to integration error
     xi = e - c[:, 7:9] + c[:, 5:7] - eps
@@ -286,9 +301,13 @@ def test_theorem_4_3_1_region_scenario():
     assert tracks == {p: p not in (0.1, -1.0) for p in runs}
     assert runs[0.1].status == "SINGULAR" and runs[-1.0].status == "SINGULAR"
     verdicts = {c.claim.id: c.verdict for c in res.claims}
-    assert verdicts == {"ball-tracks": NOT_HOLDS, "ball-tracks-away-from-0": HOLDS,
-                        "outside-positive-tracks": HOLDS, "outside-negative-fails": HOLDS,
-                        "lyapunov-decreases": HOLDS}
+    assert verdicts == {
+        "ball-tracks": NOT_HOLDS,
+        "ball-tracks-away-from-0": HOLDS,
+        "outside-positive-tracks": HOLDS,
+        "outside-negative-fails": HOLDS,
+        "lyapunov-decreases": HOLDS,
+    }
 
 
 def test_ex4_3_alg4_comment_1():
@@ -297,9 +316,12 @@ def test_ex4_3_alg4_comment_1():
 
     res = run_scenario(load_scenario("ex4_3_alg4"))
     verdicts = {c.claim.id: c.verdict for c in res.claims}
-    assert verdicts == {"error-converges": NOT_HOLDS, "lyapunov-decreases": HOLDS,
-                        "augmented-error-vanishes": HOLDS,
-                        "augmented-error-vanishes-gamma1": UNCLEAR}
+    assert verdicts == {
+        "error-converges": NOT_HOLDS,
+        "lyapunov-decreases": HOLDS,
+        "augmented-error-vanishes": HOLDS,
+        "augmented-error-vanishes-gamma1": UNCLEAR,
+    }
     for r in res.runs:
         if r.spec.group != "augmented_error_fast":
             continue

@@ -23,8 +23,12 @@ def test_bundled_scenarios_load():
     assert {"ex3_8_1", "ex6_3_1"} <= set(bundled_scenarios())
     assert bundled_scenarios() == sorted(bundled_scenarios())
     s = load_scenario("ex3_8_1")
-    assert [d.label for d in s.designs] == ["mrac phat0=2", "mrac phat0=5", "mrac phat0=10",
-                                            "exact"]
+    assert [d.label for d in s.designs] == [
+        "mrac phat0=2",
+        "mrac phat0=5",
+        "mrac phat0=10",
+        "exact",
+    ]
     assert [d.options["phat0"] for d in s.designs[:3]] == [[2.0], [5.0], [10.0]]
     assert s.designs[0].options["gains"] == [-100.0, -50.0]
     assert s.designs[0].options["Gamma"] == 0.1 and s.designs[0].options["a0"] == 1.0
@@ -68,15 +72,21 @@ def _err(text: str, filename: str = "bad.toml") -> str:
 @pytest.mark.parametrize(
     "old,new,needle",
     [
-        ("t_final = 10.0", "t_fnal = 10.0",
-         "bad.toml: 2 problems: simulation.t_fnal: unknown key (did you mean 't_final'?"),
+        (
+            "t_final = 10.0",
+            "t_fnal = 10.0",
+            "bad.toml: 2 problems: simulation.t_fnal: unknown key (did you mean 't_final'?",
+        ),
         ('kind = "sinusoid"', 'kind = "square"', "reference.kind: unknown kind 'square'"),
         ("Gamma = 0.1", "Gamma = -0.1", "design[0].Gamma: must be > 0"),
         ("Gamma = 0.1", "gamma = 0.1", "design[0].gamma: unknown key (did you mean 'Gamma'?"),
         ("x0 = [0.0, 0.0]", "x0 = [0.0]", "simulation.x0: must have 2 entries"),
         ("phat = [2.0]", "phat = [2.0, 3.0]", "design[1].phat: each vector needs 1 entries"),
-        ('runs = "ad", below', 'runs = "nope", below',
-         "claim[0].check.runs: no run or design labelled 'nope'"),
+        (
+            'runs = "ad", below',
+            'runs = "nope", below',
+            "claim[0].check.runs: no run or design labelled 'nope'",
+        ),
         ('kind = "lyapunov_ok"', 'kind = "looks_ok"', "claim[2].check.kind: unknown check kind"),
         ('method = "mrac"', 'method = "magic"', "design[0].method: unknown method 'magic'"),
         ('plant = "ex3_8_1"', 'plant = "nope"', "bad.toml: plant: no model file or bundled"),
@@ -101,8 +111,10 @@ def test_all_problems_reported_at_once():
 
 
 def test_expression_reference_uses_the_safe_parser():
-    text = SCENARIO.replace('kind = "sinusoid"\namplitude = 0.25\nfrequency = 2.0',
-                            'kind = "expression"\nexpression = "sin(2*t)/4 + t**2"')
+    text = SCENARIO.replace(
+        'kind = "sinusoid"\namplitude = 0.25\nfrequency = 2.0',
+        'kind = "expression"\nexpression = "sin(2*t)/4 + t**2"',
+    )
     s = parse_scenario(text)
     ref = s.reference[0].build()
     assert sp.simplify(ref.expressions[0] - (sp.sin(2 * TIME) / 4 + TIME**2)) == 0
@@ -117,8 +129,10 @@ def test_expression_reference_uses_the_safe_parser():
     [
         ('kind = "constant"\nvalue = 0.5', sp.Rational(1, 2)),
         ('kind = "polynomial"\ncoeffs = [1.0, 0.0, 2.0]', 1 + 2 * TIME**2),
-        ('kind = "sum_of_sinusoids"\ncomponents = [[1.0, 2.0], [0.5, 3.0, 0.0]]',
-         sp.sin(2 * TIME) + sp.sin(3 * TIME) / 2),
+        (
+            'kind = "sum_of_sinusoids"\ncomponents = [[1.0, 2.0], [0.5, 3.0, 0.0]]',
+            sp.sin(2 * TIME) + sp.sin(3 * TIME) / 2,
+        ),
     ],
 )
 def test_reference_kinds(table, expect):

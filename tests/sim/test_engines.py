@@ -21,14 +21,17 @@ def _same(a, b):
 def test_engines_agree_bit_for_bit_on_single_runs_and_batches():
     design, ref = scalar_adaptive()
     kw = dict(reference=ref, t_final=3.0, cache_dir=cache_dir())
-    runs = {e: simulate(design, x0=[1.0], phat0=[-0.5], options=SimOptions(engine=e), **kw)
-            for e in ("generic", "specialized")}
+    runs = {
+        e: simulate(design, x0=[1.0], phat0=[-0.5], options=SimOptions(engine=e), **kw)
+        for e in ("generic", "specialized")
+    }
     assert runs["generic"].ok and runs["generic"].nsteps > 10
     _same(runs["generic"], runs["specialized"])
     phat0s = np.linspace(-1.0, 1.0, 5)[:, None]
-    batches = {e: simulate_batch(design, x0s=[1.0], phat0s=phat0s,
-                                 options=SimOptions(engine=e), **kw)
-               for e in ("generic", "specialized")}
+    batches = {
+        e: simulate_batch(design, x0s=[1.0], phat0s=phat0s, options=SimOptions(engine=e), **kw)
+        for e in ("generic", "specialized")
+    }
     for a, b in zip(batches["generic"], batches["specialized"], strict=True):
         _same(a, b)
     _same(batches["generic"][1], simulate(design, x0=[1.0], phat0=phat0s[1], **kw))

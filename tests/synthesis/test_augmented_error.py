@@ -59,8 +59,17 @@ def _xi(e, c):
 
 def test_layout_and_values(design):
     names = [str(s) for s in design.controller_states]
-    assert names == ["p_hat", "Sigma_1_1", "Sigma_2_1", "w_1", "w_2", "eta_1", "eta_2",
-                     "s_1", "s_2"]
+    assert names == [
+        "p_hat",
+        "Sigma_1_1",
+        "Sigma_2_1",
+        "w_1",
+        "w_2",
+        "eta_1",
+        "eta_2",
+        "s_1",
+        "s_2",
+    ]
     assert design.controller_init == (2.0, *[0.0] * 8)
     assert design.method == "augmented_error" and design.estimate_slice == (0, 1)
     # P solves P A1 + A1^T P = -I for the chosen gains
@@ -82,8 +91,9 @@ def test_initial_state_helper(design):
 def test_prediction_error_identity_along_run(design):
     # (4.3.18): with s(0) = e(0), xi = Sigma ptilde at every time (true p = 1)
     c0 = augmented_error_initial_state(design, [0.0, 0.0], REF)
-    run = simulate(design, reference=REF, t_final=2.0, x0=[0.0, 0.0], c0=c0,
-                   options=OPTS, backend="numpy")
+    run = simulate(
+        design, reference=REF, t_final=2.0, x0=[0.0, 0.0], c0=c0, options=OPTS, backend="numpy"
+    )
     assert run.status.name == "OK"
     xi, _, Sig, ph = _xi(run.e, run.c)
     ptilde = 1.0 - ph
@@ -98,8 +108,7 @@ def test_prediction_error_identity_along_run(design):
 
 def test_default_init_gives_decaying_perturbation(design):
     # controller_init has s(0) = 0: xi - Sigma ptilde = e^{A1 t} e(0), and V still decreases
-    run = simulate(design, reference=REF, t_final=2.0, x0=[0.0, 0.0], options=OPTS,
-                   backend="numpy")
+    run = simulate(design, reference=REF, t_final=2.0, x0=[0.0, 0.0], options=OPTS, backend="numpy")
     assert run.status.name == "OK"
     xi, _, Sig, ph = _xi(run.e, run.c)
     e0 = run.e[0]
@@ -156,8 +165,11 @@ def test_law_error_model_and_lyapunov_derivative(plant, Gamma):
             assert close(cd[5:7], A1 @ eta + Yp * phat_dot, scale=big)
             assert close(cd[7:9], A1 @ s, scale=big)
             # error model with the true p = 1: e' = A1 e + Y_x ptilde - Y_p phat'
-            assert close(out["edot"], A1 @ e + Yx * ptilde - Yp * phat_dot,
-                         scale=1e3 * (1 + np.abs(e).max() + abs(u)))
+            assert close(
+                out["edot"],
+                A1 @ e + Yx * ptilde - Yp * phat_dot,
+                scale=1e3 * (1 + np.abs(e).max() + abs(u)),
+            )
             # V and V'
             p11, p12, p22 = design.gain_values[-3:]
             P = np.array([[p11, p12], [p12, p22]])
@@ -180,8 +192,13 @@ def test_refusals(plant):
         augmented_error(load_model("ex5_6_1"), poles=[-6, -6], Gamma=1.0)
     x1, x2, u = sp.symbols("x1 x2 u", real=True)
     p1, p2, p3 = sp.symbols("p1 p2 p3", real=True)
-    three = Plant(name="three", states=(x1, x2), inputs=(u,),
-                  rhs=(x2, p1 * x1 + p2 * x2 + p3 * sp.sin(x1) + u), outputs=(x1,),
-                  parameters={p1: 1.0, p2: 1.0, p3: 1.0})
+    three = Plant(
+        name="three",
+        states=(x1, x2),
+        inputs=(u,),
+        rhs=(x2, p1 * x1 + p2 * x2 + p3 * sp.sin(x1) + u),
+        outputs=(x1,),
+        parameters={p1: 1.0, p2: 1.0, p3: 1.0},
+    )
     with pytest.raises(SynthesisError, match="q <= 2"):
         augmented_error(three, gains=GAINS, Gamma=1.0)

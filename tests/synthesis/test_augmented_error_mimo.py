@@ -52,8 +52,14 @@ AGREE = 1e-5
 def _yd(t):
     """(yd1, yd1', yd1'') and (yd2, yd2', yd2'') of 0.5 sin t and 0.3 sin(2t + 0.4)."""
     a = 2 * t + 0.4
-    return (0.5 * np.sin(t), 0.5 * np.cos(t), -0.5 * np.sin(t),
-            0.3 * np.sin(a), 0.6 * np.cos(a), -1.2 * np.sin(a))
+    return (
+        0.5 * np.sin(t),
+        0.5 * np.cos(t),
+        -0.5 * np.sin(t),
+        0.3 * np.sin(a),
+        0.6 * np.cos(a),
+        -1.2 * np.sin(a),
+    )
 
 
 def _reference():
@@ -77,16 +83,20 @@ def _rhs(t, z):
     v = np.array([y1dd - 6 * e[0] - 5 * e[1], y2dd - 2 * e[2] - 2 * e[3]])
     u = np.linalg.solve(S, v - alpha)
     p1, p2 = P_TRUE
-    xdot = [x[1] + p1 * np.sin(x[0]), -x[0] + u[0] + 0.5 * u[1], x[3],
-            -x[2] + 0.3 * u[0] + p2 * u[1]]
-    Yx = np.array([[np.sin(x[0]), 0], [ph[0] * np.sin(x[0]) * np.cos(x[0]), 0], [0, 0],
-                   [0, u[1]]])
+    xdot = [
+        x[1] + p1 * np.sin(x[0]),
+        -x[0] + u[0] + 0.5 * u[1],
+        x[3],
+        -x[2] + 0.3 * u[0] + p2 * u[1],
+    ]
+    Yx = np.array([[np.sin(x[0]), 0], [ph[0] * np.sin(x[0]) * np.cos(x[0]), 0], [0, 0], [0, u[1]]])
     Yp = np.array([[0, 0], [-np.sin(x[0]), 0], [0, 0], [0, 0]])
     eps = Sig @ ph - w
     xi = e - s + eta - eps
     phd = GAMMA @ Sig.T @ np.linalg.solve(np.eye(4) + Sig @ Sig.T, xi)
-    return np.concatenate([xdot, phd, (A1 @ Sig + Yx).ravel(), A1 @ w + Yx @ ph,
-                           A1 @ eta + Yp @ phd, A1 @ s])
+    return np.concatenate(
+        [xdot, phd, (A1 @ Sig + Yx).ravel(), A1 @ w + Yx @ ph, A1 @ eta + Yp @ phd, A1 @ s]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -96,8 +106,9 @@ def plant():
 
 @pytest.fixture(scope="module")
 def design(plant):
-    return augmented_error(plant, poles=POLES, Gamma=GAMMA.tolist(), phat0=PHAT0,
-                           analysis=analyze(plant))
+    return augmented_error(
+        plant, poles=POLES, Gamma=GAMMA.tolist(), phat0=PHAT0, analysis=analyze(plant)
+    )
 
 
 @pytest.fixture(scope="module", params=["error", "zero"])
@@ -109,11 +120,18 @@ def runs(request, design):
     else:
         c0 = np.array(design.controller_init)
     t = np.linspace(0.0, T_FINAL, 201)
-    run = simulate(design, reference=ref, t_final=T_FINAL, t_eval=t, x0=X0, c0=c0,
-                   options=OPTS, backend="numpy")
+    run = simulate(
+        design,
+        reference=ref,
+        t_final=T_FINAL,
+        t_eval=t,
+        x0=X0,
+        c0=c0,
+        options=OPTS,
+        backend="numpy",
+    )
     z0 = np.concatenate([X0, c0])
-    ref_sol = solve_ivp(_rhs, (0.0, T_FINAL), z0, method="DOP853", t_eval=t,
-                        rtol=1e-11, atol=1e-13)
+    ref_sol = solve_ivp(_rhs, (0.0, T_FINAL), z0, method="DOP853", t_eval=t, rtol=1e-11, atol=1e-13)
     assert ref_sol.success
     return request.param, run, ref_sol
 
@@ -133,8 +151,9 @@ def test_layout_gains_and_P(design):
 
 def test_initial_state_mimo(design):
     c0 = augmented_error_initial_state(design, X0, _reference())
-    np.testing.assert_allclose(c0[-4:], _e(0.0, np.array(X0), np.array(PHAT0)), rtol=1e-14,
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        c0[-4:], _e(0.0, np.array(X0), np.array(PHAT0)), rtol=1e-14, atol=1e-15
+    )
 
 
 def test_run_agrees_with_scipy(runs):
@@ -159,8 +178,7 @@ def test_lyapunov_and_prediction_error(runs, design):
     if init == "error":
         # (4.4.4) corrected: xi_1 = H_t(Y_xm) Omega_tilde (erratum A1), m = 0, V = pt' G^-1 pt
         assert np.abs(m).max() < 1e-6
-        np.testing.assert_allclose(run.V, np.einsum("ti,ij,tj->t", ptilde, Gi, ptilde),
-                                   atol=1e-8)
+        np.testing.assert_allclose(run.V, np.einsum("ti,ij,tj->t", ptilde, Gi, ptilde), atol=1e-8)
     else:
         # s(0) = 0: m = e^{A1 t} e(0)
         e0 = run.e[0]

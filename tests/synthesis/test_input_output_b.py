@@ -49,8 +49,9 @@ def plant():
 
 @pytest.fixture(scope="module")
 def design(plant):
-    return input_output(plant, analysis=analyze(plant), algorithm="B", gains=GAINS,
-                        Gamma=GAMMA, Q2=Q2, phat0=[0.5])
+    return input_output(
+        plant, analysis=analyze(plant), algorithm="B", gains=GAINS, Gamma=GAMMA, Q2=Q2, phat0=[0.5]
+    )
 
 
 def test_layout_and_p2(design):
@@ -60,7 +61,7 @@ def test_layout_and_p2(design):
     assert [str(s) for s in design.controller_states] == ["p_hat"]
     vals = dict(zip(map(str, design.gain_symbols), design.gain_values, strict=True))
     assert set(vals) == {"k_1", "k_2", "Gammainv_1_1", "P2_1_1", "P2_1_2", "P2_2_2"}
-    for (i, j) in ((0, 0), (0, 1), (1, 1)):
+    for i, j in ((0, 0), (0, 1), (1, 1)):
         assert vals[f"P2_{i + 1}_{j + 1}"] == pytest.approx(P2[i, j], rel=1e-10)
     assert vals["Gammainv_1_1"] == pytest.approx(1 / GAMMA)
     assert design.options["algorithm"] == "B"
@@ -111,8 +112,10 @@ def test_error_model_and_lyapunov(plant, design):
         scale = max(np.abs(v).max() for v in terms) + np.abs(out["edot"]).max()
         assert close(out["edot"], sum(terms), scale=scale), (x, phat)
         assert close(out["V"], e @ P2 @ e + GAMMA * ptilde @ ptilde, scale=abs(out["V"]))
-        vscale = np.abs(e).max() ** 2 * (np.abs(Q).sum() + np.abs(P2 @ A2).sum()) + np.abs(
-            e @ P2 @ Zx).max() * np.abs(ptilde).max()
+        vscale = (
+            np.abs(e).max() ** 2 * (np.abs(Q).sum() + np.abs(P2 @ A2).sum())
+            + np.abs(e @ P2 @ Zx).max() * np.abs(ptilde).max()
+        )
         assert close(out["Vdot"], -e @ Q @ e, scale=vscale, rtol=LYAPUNOV_RTOL)
 
 
@@ -134,12 +137,26 @@ def _scipy_loop(t, X, P2, p=1.0):
 def test_run_matches_scipy_and_lyapunov(design):
     P2 = p2_of(design.A1, Q2)
     t = np.linspace(0, 3, 301)
-    tr = simulate(design, reference=sp.Matrix([0, 0, 0]), t_final=3.0, t_eval=t,
-                  x0=(1.0, 0.0, 0.0), options=SimOptions(rtol=1e-10, atol=1e-12),
-                  backend="numpy")
+    tr = simulate(
+        design,
+        reference=sp.Matrix([0, 0, 0]),
+        t_final=3.0,
+        t_eval=t,
+        x0=(1.0, 0.0, 0.0),
+        options=SimOptions(rtol=1e-10, atol=1e-12),
+        backend="numpy",
+    )
     assert tr.ok, tr.reason
-    ref = solve_ivp(_scipy_loop, (0, 3), [1.0, 0.0, 0.0, 0.5], t_eval=t, args=(P2,),
-                    rtol=1e-11, atol=1e-12, method="DOP853")
+    ref = solve_ivp(
+        _scipy_loop,
+        (0, 3),
+        [1.0, 0.0, 0.0, 0.5],
+        t_eval=t,
+        args=(P2,),
+        rtol=1e-11,
+        atol=1e-12,
+        method="DOP853",
+    )
     # tolerance: both solvers run at rtol <= 1e-10 on states up to |x2| ~ 30, so they agree
     # to ~1e-8; 1e-5 (relative to max(1, |x|)) still catches any wrong term of the law
     np.testing.assert_allclose(tr.x, ref.y[:3].T, rtol=1e-5, atol=1e-5)
@@ -152,8 +169,14 @@ def test_run_matches_scipy_and_lyapunov(design):
 def test_refuses_without_matching_for_r_dim_error():
     # r = 3, zhat1_2 = x2 + phat x1^2 depends on phat: Z_p[2, 1] = -x1^2 != 0
     x1, x2, x3, x4, u, p = sp.symbols("x1 x2 x3 x4 u p", real=True)
-    nm = Plant(name="nm", states=(x1, x2, x3, x4), inputs=(u,),
-               rhs=(x2 + p * x1**2, x3, u, -x4 + x1), outputs=(x1,), parameters={p: 1.0})
+    nm = Plant(
+        name="nm",
+        states=(x1, x2, x3, x4),
+        inputs=(u,),
+        rhs=(x2 + p * x1**2, x3, u, -x4 + x1),
+        outputs=(x1,),
+        parameters={p: 1.0},
+    )
     with pytest.raises(SynthesisError, match=r"extended matching.*Z_p\[2, 1\] = -x1\*\*2"):
         input_output(nm, algorithm="B", poles=[-1, -2, -3], Gamma=1.0)
     # Algorithm A accepts it
@@ -162,8 +185,14 @@ def test_refuses_without_matching_for_r_dim_error():
 
 def test_refuses_implicit_law():
     x1, x2, x3, u, p = sp.symbols("x1 x2 x3 u p", real=True)
-    gp = Plant(name="gp", states=(x1, x2, x3), inputs=(u,),
-               rhs=(x2, p * x1**2 + (2 + p) * u, -x3 + x1), outputs=(x1,), parameters={p: 1.0})
+    gp = Plant(
+        name="gp",
+        states=(x1, x2, x3),
+        inputs=(u,),
+        rhs=(x2, p * x1**2 + (2 + p) * u, -x3 + x1),
+        outputs=(x1,),
+        parameters={p: 1.0},
+    )
     with pytest.raises(SynthesisError, match="implicit in u"):
         input_output(gp, algorithm="B", poles=[-1, -2], Gamma=1.0)
 
@@ -174,8 +203,7 @@ def test_option_errors(plant):
     with pytest.raises(OptionsError, match="'P0' is not used by algorithm 'B'"):
         input_output(plant, algorithm="B", poles=[-6, -6], Gamma=1.0, P0=1.0)
     with pytest.raises(OptionsError, match="'zero_dynamics_feedback' is not used"):
-        input_output(plant, algorithm="B", poles=[-6, -6], Gamma=1.0,
-                     zero_dynamics_feedback=[-8])
+        input_output(plant, algorithm="B", poles=[-6, -6], Gamma=1.0, zero_dynamics_feedback=[-8])
     with pytest.raises(OptionsError, match="'Q2' is used only by algorithm 'B'"):
         input_output(plant, poles=[-6, -6], Gamma=1.0, P0=1.0, Q2=1.0)
     with pytest.raises(OptionsError, match="Q2"):
@@ -224,6 +252,13 @@ def test_scenario_passes_algorithm_and_q2(tmp_path, design):
     (run,) = json.loads((tmp_path / "o" / "ex561_b" / "metrics.json").read_text())["runs"]
     assert run["status"] == "OK" and run["lyapunov_ok"] is True
     P2 = p2_of(design.A1, Q2)
-    ref = solve_ivp(_scipy_loop, (0, 3), [1.0, 0.0, 0.0, 0.5], args=(P2,), rtol=1e-11,
-                    atol=1e-12, method="DOP853")
+    ref = solve_ivp(
+        _scipy_loop,
+        (0, 3),
+        [1.0, 0.0, 0.0, 0.5],
+        args=(P2,),
+        rtol=1e-11,
+        atol=1e-12,
+        method="DOP853",
+    )
     np.testing.assert_allclose(run["final_phat"], [ref.y[3, -1]], rtol=1e-5)

@@ -75,8 +75,7 @@ def test_layout_and_zero_dynamics_report(design):
     assert np.array_equal(design.A1, A1)
     assert [str(s) for s in design.controller_states][:2] == ["p1_hat", "p2_hat"]
     assert design.n_controller_states == 2 + 9
-    assert [str(s) for s in design.reference_symbols] == ["yd1", "yd1_1", "yd1_2", "yd2",
-                                                          "yd2_1"]
+    assert [str(s) for s in design.reference_symbols] == ["yd1", "yd1_1", "yd1_2", "yd2", "yd2_1"]
     x1, x3 = sp.symbols("x1 x3", real=True)
     assert sp.expand(design.guard - (1 - x1 * x3)) == 0  # det S_hat (5.4.4)
     zd = design.options["zero_dynamics"]
@@ -120,8 +119,10 @@ def test_error_model_and_lyapunov_pointwise(plant, design):
         w = Pinv @ e
         M = A0 * np.eye(3) + (np.eye(3) + D) @ (np.eye(3) + D).T
         Vdot = -w @ M @ w
-        vscale = np.abs(w).max() ** 2 * (np.abs(M).sum() + np.abs(A1).sum()) + np.abs(
-            w @ Zx).max() * np.abs(GAMMA @ ptilde).max()
+        vscale = (
+            np.abs(w).max() ** 2 * (np.abs(M).sum() + np.abs(A1).sum())
+            + np.abs(w @ Zx).max() * np.abs(GAMMA @ ptilde).max()
+        )
         assert close(out["Vdot"], Vdot, scale=vscale, rtol=LYAPUNOV_RTOL)
         assert Vdot <= 0
 
@@ -146,8 +147,7 @@ def _scipy_loop(t, X, ref=_ref_values, p=(1.0, -1.0)):
     v = np.array([yd1[2] + GAINS[0][0] * e[0] + GAINS[0][1] * e[1], yd2[1] + GAINS[1][0] * e[2]])
     u1, u2 = np.linalg.solve(S, v - alpha)
     x1, x2, x3, x4 = x
-    dx = [x2 + p[0] * x1**2, x4 + u1 + x3 * u2, p[1] * np.sin(x3) + x1 * u1 + u2,
-          -3 * x4 + x1 * x3]
+    dx = [x2 + p[0] * x1**2, x4 + u1 + x3 * u2, p[1] * np.sin(x3) + x1 * u1 + u2, -3 * x4 + x1 * x3]
     D = Zp @ GI @ Zx.T
     phat_dot = GI @ Zx.T @ Pinv @ e
     Pinv_dot = -(A1.T @ Pinv + Pinv @ A1 + (A0 + 1) * Pinv @ Pinv + Pinv @ D @ D.T @ Pinv)
@@ -158,8 +158,15 @@ def test_run_matches_scipy_and_lyapunov(design):
     t = np.linspace(0, 4, 401)
     x0 = [0.2, -0.1, 0.1, 0.5]
     ref = Reference.stack([sinusoid(*AMP[0]), sinusoid(*AMP[1])])
-    tr = simulate(design, reference=ref, t_final=4.0, t_eval=t, x0=x0,
-                  options=SimOptions(rtol=1e-10, atol=1e-12), backend="numpy")
+    tr = simulate(
+        design,
+        reference=ref,
+        t_final=4.0,
+        t_eval=t,
+        x0=x0,
+        options=SimOptions(rtol=1e-10, atol=1e-12),
+        backend="numpy",
+    )
     assert tr.ok, tr.reason
     X0 = np.concatenate([x0, [0.3, -0.5], (0.5 * np.eye(3)).ravel()])
     sol = solve_ivp(_scipy_loop, (0, 4), X0, t_eval=t, rtol=1e-11, atol=1e-12, method="DOP853")
@@ -178,8 +185,9 @@ def test_singular_decoupling_matrix_stops_the_run(design):
     # found independently by the SciPy loop with a terminal event det S = 0.
     ref = Reference.stack([constant(1.5), constant(1.5)])
     t = np.linspace(0, 5, 2001)
-    tr = simulate(design, reference=ref, t_final=5.0, t_eval=t, x0=[0.0, 0.0, 0.0, 0.0],
-                  backend="numpy")
+    tr = simulate(
+        design, reference=ref, t_final=5.0, t_eval=t, x0=[0.0, 0.0, 0.0, 0.0], backend="numpy"
+    )
     assert tr.status == Status.SINGULAR, (tr.status, tr.reason)
     assert "guard" in tr.reason and "t = " in tr.reason
     det = 1 - tr.x[:, 0] * tr.x[:, 2]
@@ -190,8 +198,16 @@ def test_singular_decoupling_matrix_stops_the_run(design):
 
     singular.terminal = True
     X0 = np.concatenate([np.zeros(4), [0.3, -0.5], (0.5 * np.eye(3)).ravel()])
-    sol = solve_ivp(_scipy_loop, (0, 5), X0, args=(_constant_ref,), events=singular,
-                    rtol=1e-10, atol=1e-12, method="DOP853")
+    sol = solve_ivp(
+        _scipy_loop,
+        (0, 5),
+        X0,
+        args=(_constant_ref,),
+        events=singular,
+        rtol=1e-10,
+        atol=1e-12,
+        method="DOP853",
+    )
     (t_sing,) = sol.t_events[0]
     # the simulator checks the guard once per accepted step: it stops at the end of the step
     # in which det S_hat crossed 0 (or fell below guard_min), so t_stop is at or just after
@@ -226,9 +242,14 @@ def test_diverging_zero_dynamics_stop_on_the_state_bound():
     d = input_output(plant, **{**OPTS, "phat0": [1.0, -1.0]})
     assert "zero-dynamics states z2 = (x4)" in d.description
     bound, x40 = 1e3, 1.2
-    tr = simulate(d, reference=Reference.stack([constant(0.0), constant(0.0)]), t_final=2.0,
-                  x0=[0.0, 0.0, 0.0, x40], options=SimOptions(state_bound=bound, rtol=1e-10,
-                                                              atol=1e-12), backend="numpy")
+    tr = simulate(
+        d,
+        reference=Reference.stack([constant(0.0), constant(0.0)]),
+        t_final=2.0,
+        x0=[0.0, 0.0, 0.0, x40],
+        options=SimOptions(state_bound=bound, rtol=1e-10, atol=1e-12),
+        backend="numpy",
+    )
     assert tr.status == Status.STATE_BOUND
     assert f"exceeded bound {bound:g}" in tr.reason
     t_escape = 0.5 * np.log((1 - 1 / bound**2) / (1 - 1 / x40**2))

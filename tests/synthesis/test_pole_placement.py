@@ -79,8 +79,9 @@ def _case(name):
     else:
         plant = third_order_plant()
         opts = dict(
-            poles=[-1.0, -2.0, -3.0], Gamma=[[2.0, 0.3], [0.3, 0.5]], Q2=[[2, 0.1, 0], [0.1, 1, 0],
-                                                                          [0, 0, 3]]
+            poles=[-1.0, -2.0, -3.0],
+            Gamma=[[2.0, 0.3], [0.3, 0.5]],
+            Q2=[[2, 0.1, 0], [0.1, 1, 0], [0, 0, 3]],
         )
         ref, regs = sinusoid(0.5, 1.5, 0.2), em3_regressors
 
@@ -179,15 +180,18 @@ def test_error_model_and_lyapunov(case):
         Yx, _ = regs(x, phat)
         ptilde = np.array(plant.true_values) - phat
         phat_dot = out["cdot"]
-        assert close(phat_dot, Gi @ Yx.T @ P2 @ e, scale=np.abs(Gi @ Yx.T).sum() * np.abs(
-            P2 @ e).max())
+        assert close(
+            phat_dot, Gi @ Yx.T @ P2 @ e, scale=np.abs(Gi @ Yx.T).sum() * np.abs(P2 @ e).max()
+        )
         terms = [A2 @ e, Yx @ ptilde]
         scale = max(np.abs(v).max() for v in terms) + np.abs(out["edot"]).max()
         assert close(out["edot"], sum(terms), scale=scale), (x, phat)
         assert close(out["V"], e @ P2 @ e + ptilde @ Gamma @ ptilde, scale=abs(out["V"]))
         Vdot = -e @ Q2 @ e
-        vscale = np.abs(e).max() ** 2 * (np.abs(Q2).sum() + np.abs(P2 @ A2).sum()) + np.abs(
-            e @ P2 @ Yx).max() * np.abs(ptilde).max()
+        vscale = (
+            np.abs(e).max() ** 2 * (np.abs(Q2).sum() + np.abs(P2 @ A2).sum())
+            + np.abs(e @ P2 @ Yx).max() * np.abs(ptilde).max()
+        )
         assert close(out["Vdot"], Vdot, scale=vscale, rtol=LYAPUNOV_RTOL)
 
 
@@ -197,16 +201,30 @@ def test_design_layout():
     assert [str(s) for s in d.controller_states] == ["p_hat"]
     assert d.controller_init == (5.0,)
     assert [str(s) for s in d.gain_symbols] == [
-        "k_1", "k_2", "Gammainv_1_1", "P2_1_1", "P2_1_2", "P2_2_2"]
-    assert sp.simplify(d.guard - sp.Symbol("p_hat", real=True) * sp.cos(
-        sp.Symbol("x2", real=True))) == 0
+        "k_1",
+        "k_2",
+        "Gammainv_1_1",
+        "P2_1_1",
+        "P2_1_2",
+        "P2_2_2",
+    ]
+    assert (
+        sp.simplify(d.guard - sp.Symbol("p_hat", real=True) * sp.cos(sp.Symbol("x2", real=True)))
+        == 0
+    )
 
 
 def test_short_simulation_lyapunov_ok():
     plant = load_model("ex3_8_1")
     design = pole_placement(plant, gains=[-5.0, -20.0], Gamma=0.1, phat0=[2.0])
-    tr = simulate(design, reference=sinusoid(0.25, 2.0), t_final=2.0,
-                  t_eval=np.linspace(0, 2, 201), x0=(0.0, 0.0), backend="numpy")
+    tr = simulate(
+        design,
+        reference=sinusoid(0.25, 2.0),
+        t_final=2.0,
+        t_eval=np.linspace(0, 2, 201),
+        x0=(0.0, 0.0),
+        backend="numpy",
+    )
     assert tr.ok
     assert lyapunov_check(tr).ok
 
@@ -218,13 +236,25 @@ def test_refuses_without_extended_matching():
 
 def test_refuses_psi0_and_several_inputs():
     x1, x2, u, p = sp.symbols("x1 x2 u p", real=True)
-    g_of_p = Plant(name="gp", states=(x1, x2), inputs=(u,), rhs=(x2, p * x1**2 + (1 + p) * u),
-                   outputs=(x1,), parameters={p: 1.0})
+    g_of_p = Plant(
+        name="gp",
+        states=(x1, x2),
+        inputs=(u,),
+        rhs=(x2, p * x1**2 + (1 + p) * u),
+        outputs=(x1,),
+        parameters={p: 1.0},
+    )
     with pytest.raises(SynthesisError, match="implicit in u"):
         pole_placement(g_of_p, gains=[-1, -2], Gamma=1.0)
     x3, x4, u2 = sp.symbols("x3 x4 u2", real=True)
-    two = Plant(name="two", states=(x1, x2, x3, x4), inputs=(u, u2),
-                rhs=(x2, p * x1 + u, x4, u2), outputs=(x1, x3), parameters={p: 1.0})
+    two = Plant(
+        name="two",
+        states=(x1, x2, x3, x4),
+        inputs=(u, u2),
+        rhs=(x2, p * x1 + u, x4, u2),
+        outputs=(x1, x3),
+        parameters={p: 1.0},
+    )
     with pytest.raises(SynthesisError, match="multi-input"):
         pole_placement(two, poles=[[-1, -2], [-1, -2]], Gamma=1.0)
 

@@ -41,8 +41,13 @@ def ex431():
 
 
 def _fn(design, rows):
-    args = [*design.states, *design.controller_states, *design.reference_symbols,
-            *design.gain_symbols, *design.inputs]
+    args = [
+        *design.states,
+        *design.controller_states,
+        *design.reference_symbols,
+        *design.gain_symbols,
+        *design.inputs,
+    ]
     return sp.lambdify(args, sp.Matrix(rows), modules="numpy", cse=True)
 
 
@@ -93,8 +98,7 @@ def test_ball_in_a_non_diagonal_metric(ex431):
     A = rng.normal(size=(4, 4))
     Gamma = A @ A.T + 4 * np.eye(4)
     center, R, eps = np.array([1.0, 2.0, 0.5, 1.5]), 1.0, 0.1
-    kw = dict(poles=[-2.0, -2.0, -2.0], Gamma=Gamma.tolist(), P0=1.0,
-              phat0=[1.0, 2.0, 0.5, 1.2])
+    kw = dict(poles=[-2.0, -2.0, -2.0], Gamma=Gamma.tolist(), P0=1.0, phat0=[1.0, 2.0, 0.5, 1.2])
     base = mrac(ex431, **kw)
     d = mrac(ex431, **kw, projection={"center": center.tolist(), "radius": R, "epsilon": eps})
     assert d.options["modifications"]["projection"]["kind"] == "ball"
@@ -137,7 +141,8 @@ def test_sigma_and_dead_zone_rows(ex381):
         a = _point(base, rng)
         phat, old = a[2], float(np.ravel(f_old(*a))[0])
         assert float(np.ravel(f_sig(*a))[0]) == pytest.approx(
-            old - 0.3 * Winv * (phat - 0.5), rel=RTOL, abs=RTOL)
+            old - 0.3 * Winv * (phat - 0.5), rel=RTOL, abs=RTOL
+        )
         ne = float(np.linalg.norm(np.ravel(f_e(*a))))
         phi = min(1.0, max(0.0, ne / 0.1 - 1.0))
         assert float(np.ravel(f_dz(*a))[0]) == pytest.approx(phi * old, rel=RTOL, abs=RTOL)

@@ -260,9 +260,16 @@ def lyapunov_check(
         form += f" while |e| >= {float(e_min):.6g} (outside the dead zone)"
     if rec and not rec.get("guaranteed", True):
         form += f" (not implied by the proof: {rec.get('reason', '')})"
-    common = dict(checked=True, slack=slack, rtol=rtol_v, atol=atol_v, max_abs_V=max_abs,
-                  form=form, rate_bound=rate if rec and rate else None,
-                  fraction_checked=float(np.mean(mask)) if V.size else 1.0)
+    common = dict(
+        checked=True,
+        slack=slack,
+        rtol=rtol_v,
+        atol=atol_v,
+        max_abs_V=max_abs,
+        form=form,
+        rate_bound=rate if rec and rate else None,
+        fraction_checked=float(np.mean(mask)) if V.size else 1.0,
+    )
 
     if not np.all(finite):
         j = int(np.argmin(finite))

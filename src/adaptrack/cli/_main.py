@@ -110,8 +110,9 @@ def _run_line(prefix: str, i: int, total: int, run) -> str:
     m = run.metrics
     tail = "undefined" if m.rms_e1_tail is None else f"{m.rms_e1_tail:.3g}"
     status = m.status if run.ok else f"{m.status} at t = {run.trajectory.t_stop:.4g}"
-    return (f"[{prefix}{i + 1}/{total}] {run.label}: {status}, rms_e1_tail {tail}, "
-            f"{run.seconds:.2f} s")
+    return (
+        f"[{prefix}{i + 1}/{total}] {run.label}: {status}, rms_e1_tail {tail}, {run.seconds:.2f} s"
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -175,8 +176,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse exits 2 on usage errors, 0 on --help
         return int(exc.code or 0)
-    handlers = {"analyze": _analyze, "list": _list, "run": _run, "compare": _compare,
-                "reproduce": _reproduce}
+    handlers = {
+        "analyze": _analyze,
+        "list": _list,
+        "run": _run,
+        "compare": _compare,
+        "reproduce": _reproduce,
+    }
     handler = handlers[args.command]
     try:
         return handler(args)

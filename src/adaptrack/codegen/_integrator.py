@@ -55,7 +55,13 @@ arithmetic (and, on arrays shared by a parallel batch, serialise the threads).
 from __future__ import annotations
 
 __all__ = [
-    "BATCH", "DESIGN_TAIL", "GENERIC", "SCAFFOLD", "SIGNATURES", "STATUS_CODES", "TEMPLATE",
+    "BATCH",
+    "DESIGN_TAIL",
+    "GENERIC",
+    "SCAFFOLD",
+    "SIGNATURES",
+    "STATUS_CODES",
+    "TEMPLATE",
 ]
 
 #: status codes returned by ``integrate`` (the values of ``adaptrack.sim.Status``)
@@ -132,7 +138,7 @@ def _rhs_into(t, X, p, d, hold, u_held, u_min, u_max, wk, out, io):
     controller_rhs(t, x, c, u, r, d, out[io + N_X:io + N_X + N_C])
 '''
 
-SIGNATURES = '''
+SIGNATURES = """
 # the signatures shared by a design module and the scaffold (first-class functions)
 _F8 = types.float64
 _I8 = types.int64
@@ -156,7 +162,7 @@ EVALUATE_SIG = types.void(_SIGNALS_T, _A1, _A2, _A1, _A1, _A2, _A2, _A2, _A1, _A
 BATCH_SIG = types.void(
     _RHS_T, _CONTROL_T, _GUARD_T, _SIGNALS_T, _IA1, _F8, _F8, _A2, _A2, _A2, _A1, _F8, _A1, _F8,
     _F8, _F8, _A1, _A1, _F8, _F8, _I8, _A3, _A3, _A2, _A2, _IA2, _A1, _A3, _A3, _A3, _A2, _A2)
-'''
+"""
 
 TEMPLATE = '''
 # ---------------------------------------------------------------------------
@@ -675,12 +681,18 @@ def evaluate(t, X, p, d, R, Y, E, V, G):
 # closed-loop functions become arguments (first-class functions), the sizes a run-time
 # array, so that one compiled loop serves every design. Each substitution must apply.
 _SCAFFOLD_SUBSTITUTIONS = (
-    ("def _events(t, y, d, state_bound, guard_min, g_prev, wk, aux):",
-     "def _events(guard, dims, t, y, d, state_bound, guard_min, g_prev, wk, aux):"),
-    ("    for i in range(N_X):\n        a = abs(y[i])",
-     "    N_X = dims[0]\n    for i in range(N_X):\n        a = abs(y[i])"),
-    ("    for i in range(N_X + EST_LO, N_X + EST_HI):",
-     "    for i in range(N_X + dims[3], N_X + dims[4]):"),
+    (
+        "def _events(t, y, d, state_bound, guard_min, g_prev, wk, aux):",
+        "def _events(guard, dims, t, y, d, state_bound, guard_min, g_prev, wk, aux):",
+    ),
+    (
+        "    for i in range(N_X):\n        a = abs(y[i])",
+        "    N_X = dims[0]\n    for i in range(N_X):\n        a = abs(y[i])",
+    ),
+    (
+        "    for i in range(N_X + EST_LO, N_X + EST_HI):",
+        "    for i in range(N_X + dims[3], N_X + dims[4]):",
+    ),
     ("    g = _guard_at(t, y, d, wk)", "    g = guard(t, y, d, wk)"),
     ("def _initial_step(t0, y0, f0,", "def _initial_step(rhs, t0, y0, f0,"),
     ("    _rhs_into(t0 + h0, y1,", "    rhs(t0 + h0, y1,"),
@@ -692,24 +704,40 @@ _SCAFFOLD_SUBSTITUTIONS = (
     ("            _control_into(t_eval[j], y,", "            control(t_eval[j], y,"),
     ("def _step(t, t_end, last,", "def _step(rhs, t, t_end, last,"),
     ("        _rk_step(t, h, y, K, y_stage,", "        _rk_step(rhs, t, h, y, K, y_stage,"),
-    ("@_jit\ndef integrate(t0, t_final, X0, p, d, t_eval,",
-     "@_jit\ndef _integrate(rhs, control, guard, dims, t0, t_final, X0, p, d, t_eval,"),
-    ("    n = X0.shape[0]\n    K = np.empty(7 * n)",
-     "    N_U = dims[1]\n    N_R = dims[2]\n    n = X0.shape[0]\n    K = np.empty(7 * n)"),
-    ("        _control_into(t, y, d, u_min, u_max, wk, u_held)\n    _rhs_into(t, y,",
-     "        control(t, y, d, u_min, u_max, wk, u_held)\n    rhs(t, y,"),
-    ("        status, g_prev = _events(t, y,",
-     "        status, g_prev = _events(guard, dims, t, y,"),
+    (
+        "@_jit\ndef integrate(t0, t_final, X0, p, d, t_eval,",
+        "@_jit\ndef _integrate(rhs, control, guard, dims, t0, t_final, X0, p, d, t_eval,",
+    ),
+    (
+        "    n = X0.shape[0]\n    K = np.empty(7 * n)",
+        "    N_U = dims[1]\n    N_R = dims[2]\n    n = X0.shape[0]\n    K = np.empty(7 * n)",
+    ),
+    (
+        "        _control_into(t, y, d, u_min, u_max, wk, u_held)\n    _rhs_into(t, y,",
+        "        control(t, y, d, u_min, u_max, wk, u_held)\n    rhs(t, y,",
+    ),
+    (
+        "        status, g_prev = _events(t, y,",
+        "        status, g_prev = _events(guard, dims, t, y,",
+    ),
     ("        j = _fill_point(j, t, y,", "        j = _fill_point(control, N_U, j, t, y,"),
     ("        h_abs = _initial_step(t, y, K,", "        h_abs = _initial_step(rhs, t, y, K,"),
-    ("            status, t_new, h, h_abs = _step(t, t_end,",
-     "            status, t_new, h, h_abs = _step(rhs, t, t_end,"),
-    ("            status, g_new = _events(t_new, y_new,",
-     "            status, g_new = _events(guard, dims, t_new, y_new,"),
-    ("            j = _fill(j, t_eval, t_old,",
-     "            j = _fill(control, N_U, j, t_eval, t_old,"),
-    ("        _control_into(t, y, d, u_min, u_max, wk, u_held)\n        _rhs_into(t, y,",
-     "        control(t, y, d, u_min, u_max, wk, u_held)\n        rhs(t, y,"),
+    (
+        "            status, t_new, h, h_abs = _step(t, t_end,",
+        "            status, t_new, h, h_abs = _step(rhs, t, t_end,",
+    ),
+    (
+        "            status, g_new = _events(t_new, y_new,",
+        "            status, g_new = _events(guard, dims, t_new, y_new,",
+    ),
+    (
+        "            j = _fill(j, t_eval, t_old,",
+        "            j = _fill(control, N_U, j, t_eval, t_old,",
+    ),
+    (
+        "        _control_into(t, y, d, u_min, u_max, wk, u_held)\n        _rhs_into(t, y,",
+        "        control(t, y, d, u_min, u_max, wk, u_held)\n        rhs(t, y,",
+    ),
     ("        _control_into(t_final, y,", "        control(t_final, y,"),
 )
 
@@ -718,7 +746,7 @@ def _scaffold_from(template: str) -> str:
     """TEMPLATE's step loop with the design's functions as arguments (see above)."""
     start = template.index("@_ijit\ndef _all_finite_at(")
     stop = template.index("@_pjit\ndef integrate_batch(")
-    text = template[:template.index("@_jit\ndef sample_control(")] + template[start:stop]
+    text = template[: template.index("@_jit\ndef sample_control(")] + template[start:stop]
     for old, new in _SCAFFOLD_SUBSTITUTIONS:
         if text.count(old) != 1:  # pragma: no cover - caught by any test that imports this
             raise AssertionError(f"scaffold substitution does not apply once: {old!r}")

@@ -163,9 +163,7 @@ def lower_kernel(spec: KernelSpec) -> RenderedKernel:
     for s in spec.time:
         replace[s] = sp.Symbol("t", **s.assumptions0)
     exprs = [sp.sympify(e).xreplace(replace) for e in spec.exprs]
-    temps, reduced = sp.cse(
-        exprs, symbols=sp.numbered_symbols("_s"), order="canonical"
-    )
+    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_s"), order="canonical")
     used: set[sp.Symbol] = set()
     for _, e in temps:
         used |= e.free_symbols

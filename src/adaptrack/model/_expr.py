@@ -51,10 +51,15 @@ MAX_BITS = 2_048
 
 _SAME_NAME = ("acos", "asin", "atan", "cos", "cosh", "exp", "log", "sin", "sinh", "tan", "tanh")
 #: The callable functions (read-only), by the name used in model files.
-FUNCTIONS: Mapping[str, object] = types.MappingProxyType({
-    **{name: getattr(sympy, name) for name in _SAME_NAME},
-    "abs": sympy.Abs, "atan2": sympy.atan2, "sign": sympy.sign, "sqrt": sympy.sqrt,
-})
+FUNCTIONS: Mapping[str, object] = types.MappingProxyType(
+    {
+        **{name: getattr(sympy, name) for name in _SAME_NAME},
+        "abs": sympy.Abs,
+        "atan2": sympy.atan2,
+        "sign": sympy.sign,
+        "sqrt": sympy.sqrt,
+    }
+)
 #: Names a model may not declare: they would shadow a function or ``pi``.
 RESERVED = frozenset(FUNCTIONS) | {"pi"}
 
@@ -74,29 +79,58 @@ def _atan2(y: complex, x: complex) -> complex:
 # Double-precision twins of FUNCTIONS (sqrt goes through the power code).
 _SHADOW: dict[str, Callable[..., complex]] = {
     **{name: getattr(cmath, name) for name in _SAME_NAME},
-    "abs": lambda z: complex(abs(z)), "atan2": _atan2, "sign": _sign,
+    "abs": lambda z: complex(abs(z)),
+    "atan2": _atan2,
+    "sign": _sign,
 }
 _ARITHMETIC: dict[type, Callable] = {
-    ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
     ast.Pow: operator.pow,
 }
 _UNSUPPORTED = {
-    ast.Attribute: "attribute access", ast.Subscript: "subscript", ast.Slice: "slice",
-    ast.Lambda: "lambda", ast.ListComp: "comprehension", ast.SetComp: "comprehension",
-    ast.DictComp: "comprehension", ast.GeneratorExp: "comprehension",
-    ast.Compare: "comparison", ast.BoolOp: "boolean operator", ast.IfExp: "conditional expression",
-    ast.NamedExpr: "walrus", ast.JoinedStr: "f-string", ast.FormattedValue: "f-string",
-    ast.List: "list display", ast.Tuple: "tuple", ast.Set: "set display",
-    ast.Dict: "dict display", ast.Starred: "starred expression", ast.Await: "await",
-    ast.Yield: "yield", ast.YieldFrom: "yield",
+    ast.Attribute: "attribute access",
+    ast.Subscript: "subscript",
+    ast.Slice: "slice",
+    ast.Lambda: "lambda",
+    ast.ListComp: "comprehension",
+    ast.SetComp: "comprehension",
+    ast.DictComp: "comprehension",
+    ast.GeneratorExp: "comprehension",
+    ast.Compare: "comparison",
+    ast.BoolOp: "boolean operator",
+    ast.IfExp: "conditional expression",
+    ast.NamedExpr: "walrus",
+    ast.JoinedStr: "f-string",
+    ast.FormattedValue: "f-string",
+    ast.List: "list display",
+    ast.Tuple: "tuple",
+    ast.Set: "set display",
+    ast.Dict: "dict display",
+    ast.Starred: "starred expression",
+    ast.Await: "await",
+    ast.Yield: "yield",
+    ast.YieldFrom: "yield",
     # operators
-    ast.FloorDiv: "floor division //", ast.Mod: "modulo %", ast.MatMult: "matrix multiplication @",
-    ast.BitAnd: "bitwise and &", ast.BitOr: "bitwise or |",
-    ast.BitXor: "bitwise xor ^ (use ** for powers)", ast.LShift: "shift <<",
-    ast.RShift: "shift >>", ast.Invert: "bitwise not ~", ast.Not: "boolean not",
+    ast.FloorDiv: "floor division //",
+    ast.Mod: "modulo %",
+    ast.MatMult: "matrix multiplication @",
+    ast.BitAnd: "bitwise and &",
+    ast.BitOr: "bitwise or |",
+    ast.BitXor: "bitwise xor ^ (use ** for powers)",
+    ast.LShift: "shift <<",
+    ast.RShift: "shift >>",
+    ast.Invert: "bitwise not ~",
+    ast.Not: "boolean not",
     # constants, by the type of their value
-    str: "string literal", bytes: "bytes literal", bool: "boolean literal",
-    type(None): "None", type(...): "Ellipsis", complex: "complex literal",
+    str: "string literal",
+    bytes: "bytes literal",
+    bool: "boolean literal",
+    type(None): "None",
+    type(...): "Ellipsis",
+    complex: "complex literal",
 }
 # Leaf nodes that carry no expression: not counted towards the size and depth limits.
 _NOT_COUNTED = (ast.expr_context, ast.operator, ast.unaryop, ast.boolop, ast.cmpop)
@@ -179,8 +213,9 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
             if isinstance(child, _NOT_COUNTED):
                 continue
             # the left operand continuing a + / - or * / / chain stays on the same level
-            chained = isinstance(node, ast.BinOp) and child is node.left and _same_family(
-                child, node.op)
+            chained = (
+                isinstance(node, ast.BinOp) and child is node.left and _same_family(child, node.op)
+            )
             stack.append((child, depth if chained else depth + 1))
 
     value, _ = _Converter(src, names, field).convert(tree.body)

@@ -75,9 +75,11 @@ def load_model(source: str | Path) -> Plant:
         source,
         kind="model file or bundled plant",
         bundled=bundled_names(),
-        bundled_text=lambda name: resources.files(__package__)
-        .joinpath("plants", f"{name}.toml")
-        .read_text(encoding="utf-8"),
+        bundled_text=lambda name: (
+            resources.files(__package__)
+            .joinpath("plants", f"{name}.toml")
+            .read_text(encoding="utf-8")
+        ),
         error=ModelFileError,
     )
     return parse_model(text, filename=filename)

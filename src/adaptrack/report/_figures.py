@@ -80,8 +80,14 @@ def error_figure(runs: Sequence[RunResult], title: str, component: int = 0) -> F
     name = f"e{component + 1}"
     # zero crossings and an exact e(0) = 0 would pull a log axis down to 1e-300:
     # show ten decades below the largest error of all runs
-    peak = max((float(np.nanmax(np.abs(r.trajectory.e[:, component])))
-                for r in runs if r.trajectory.e.shape[0]), default=1.0)
+    peak = max(
+        (
+            float(np.nanmax(np.abs(r.trajectory.e[:, component])))
+            for r in runs
+            if r.trajectory.e.shape[0]
+        ),
+        default=1.0,
+    )
     floor = max(peak, 1e-300) * 1e-10
     for run, style in _each(runs):
         t, e = run.trajectory.t, run.trajectory.e[:, component]
@@ -118,8 +124,13 @@ def estimate_figure(runs: Sequence[RunResult], title: str) -> Figure | None:
     for j, ax in enumerate(axes):
         for run, style in _each(adaptive):
             ax.plot(run.trajectory.t, run.trajectory.phat[:, j], label=_label(run), **style)
-        ax.axhline(true[j], color="black", linestyle="--", linewidth=1.2,
-                   label=f"true {names[j]} = {true[j]:g}")
+        ax.axhline(
+            true[j],
+            color="black",
+            linestyle="--",
+            linewidth=1.2,
+            label=f"true {names[j]} = {true[j]:g}",
+        )
         _finish(ax, f"{names[j]}hat")
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"{title}: parameter estimates (true values dashed)")
@@ -156,8 +167,11 @@ def sensitivity_figure(result: ScenarioResult) -> Figure | None:
             grid[scales.index(p.P0_scale), gammas.index(p.Gamma)] = max(v, 1e-300)
     fig, (ax,) = _figure(1, height=3.2, width=6.5)
     finite = grid[np.isfinite(grid)]
-    norm = LogNorm(vmin=finite.min(), vmax=max(finite.max(), finite.min() * 1.0001)) \
-        if finite.size else None
+    norm = (
+        LogNorm(vmin=finite.min(), vmax=max(finite.max(), finite.min() * 1.0001))
+        if finite.size
+        else None
+    )
     im = ax.imshow(grid, origin="lower", cmap="viridis", norm=norm, aspect="auto")
     ax.set_xticks(range(len(gammas)), [f"{g:g}" for g in gammas])
     ax.set_yticks(range(len(scales)), [f"{s:g}" for s in scales])

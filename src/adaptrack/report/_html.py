@@ -56,8 +56,13 @@ def _num(value: Any) -> str:
     return _e(value)
 
 
-def table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, numeric: set[int] = frozenset(),
-          raw: set[int] = frozenset()) -> str:
+def table(
+    header: Sequence[str],
+    rows: Iterable[Sequence[Any]],
+    *,
+    numeric: set[int] = frozenset(),
+    raw: set[int] = frozenset(),
+) -> str:
     """An HTML table; columns in ``numeric`` are formatted as numbers, ``raw`` as HTML."""
     out = ["<table><thead><tr>", *(f"<th>{_e(h)}</th>" for h in header), "</tr></thead><tbody>"]
     for row in rows:
@@ -94,47 +99,85 @@ def _settings(result: ScenarioResult) -> str:
     s = result.scenario
     sim = s.simulation
     plant = s.plant
-    true = ", ".join(f"{p} = {v:g}" for p, v in zip(plant.parameter_symbols, plant.true_values,
-                                                    strict=True))
+    true = ", ".join(
+        f"{p} = {v:g}" for p, v in zip(plant.parameter_symbols, plant.true_values, strict=True)
+    )
     rows = [
-        ("plant", f"{plant.name} — {plant.title}" + (f" (file {s.plant_file})"
-                                                       if s.plant_file else " (bundled)")),
+        (
+            "plant",
+            f"{plant.name} — {plant.title}"
+            + (f" (file {s.plant_file})" if s.plant_file else " (bundled)"),
+        ),
         ("true parameters", true or "none"),
         ("reference", "; ".join(r.describe() for r in s.reference)),
         ("time span / output grid", f"t in [0, {sim.t_final:g}] s, {sim.n_points} points"),
-        ("solver", f"rtol = {sim.rtol:g}, atol = {sim.atol:g}"
-                   + (f", max_step = {sim.max_step:g}" if sim.max_step else "")),
+        (
+            "solver",
+            f"rtol = {sim.rtol:g}, atol = {sim.atol:g}"
+            + (f", max_step = {sim.max_step:g}" if sim.max_step else ""),
+        ),
         ("x(0)", "(" + ", ".join(f"{v:g}" for v in sim.x0) + ")"),
-        ("sampling / saturation", f"Ts = {sim.Ts:g}" + (" (continuous)" if not sim.Ts else "")
-         + f"; u in [{sim.u_min if sim.u_min is not None else '-inf'}, "
-           f"{sim.u_max if sim.u_max is not None else 'inf'}]"),
+        (
+            "sampling / saturation",
+            f"Ts = {sim.Ts:g}"
+            + (" (continuous)" if not sim.Ts else "")
+            + f"; u in [{sim.u_min if sim.u_min is not None else '-inf'}, "
+            f"{sim.u_max if sim.u_max is not None else 'inf'}]",
+        ),
     ]
     designs = [(d.label, d.method, _options(d.options)) for d in s.designs]
-    return (table(("setting", "value"), rows)
-            + "<h4>Designs</h4>" + table(("run", "method", "options"), designs))
+    return (
+        table(("setting", "value"), rows)
+        + "<h4>Designs</h4>"
+        + table(("run", "method", "options"), designs)
+    )
 
 
 def _assumptions(result: ScenarioResult) -> str:
     items = result.scenario.assumptions
     if not items:
         return "<p>The thesis gives every setting this scenario uses.</p>"
-    return table(("setting", "what we chose", "why"),
-                 [(a.setting, a.value, a.reason) for a in items])
+    return table(
+        ("setting", "what we chose", "why"), [(a.setting, a.value, a.reason) for a in items]
+    )
 
 
 def _metrics(result: ScenarioResult) -> str:
     rows = []
     for r in result.runs:
         m, ly = r.metrics, r.lyapunov
-        rows.append((
-            r.label, r.spec.method, m.status + (f": {m.status_reason}" if m.status_reason else ""),
-            m.rms_e1, m.rms_e1_tail, m.max_abs_e1_tail, r.extra.get("max_abs_e2_tail"),
-            m.control_effort, m.final_phat or None, m.true_p or None,
-            ly.max_increase if ly.checked else None,
-            (ly.ok if ly.checked else None), r.seconds,
-        ))
-    head = ("run", "design", "status", "RMS e1", "RMS e1 tail", "max |e1| tail",
-            "max |e2| tail", "∫u² dt", "phat(T)", "true p", "V max rise", "V ok", "time [s]")
+        rows.append(
+            (
+                r.label,
+                r.spec.method,
+                m.status + (f": {m.status_reason}" if m.status_reason else ""),
+                m.rms_e1,
+                m.rms_e1_tail,
+                m.max_abs_e1_tail,
+                r.extra.get("max_abs_e2_tail"),
+                m.control_effort,
+                m.final_phat or None,
+                m.true_p or None,
+                ly.max_increase if ly.checked else None,
+                (ly.ok if ly.checked else None),
+                r.seconds,
+            )
+        )
+    head = (
+        "run",
+        "design",
+        "status",
+        "RMS e1",
+        "RMS e1 tail",
+        "max |e1| tail",
+        "max |e2| tail",
+        "∫u² dt",
+        "phat(T)",
+        "true p",
+        "V max rise",
+        "V ok",
+        "time [s]",
+    )
     return table(head, rows, numeric=set(range(3, 13)))
 
 
@@ -142,15 +185,18 @@ def _claims(result: ScenarioResult) -> str:
     rows = []
     for c in result.claims:
         check = json.dumps(c.claim.check.raw)
-        rows.append((
-            f"<code>{_e(c.claim.id)}</code>",
-            f"“{_e(c.claim.text)}”<br><small>{_e(c.claim.source)}</small>",
-            f"<code>{_e(check)}</code>",
-            badge(c.verdict),
-            _e(c.summary),
-        ))
-    return table(("claim", "the thesis says", "check", "verdict", "the numbers"), rows,
-                 raw={0, 1, 2, 3, 4})
+        rows.append(
+            (
+                f"<code>{_e(c.claim.id)}</code>",
+                f"“{_e(c.claim.text)}”<br><small>{_e(c.claim.source)}</small>",
+                f"<code>{_e(check)}</code>",
+                badge(c.verdict),
+                _e(c.summary),
+            )
+        )
+    return table(
+        ("claim", "the thesis says", "check", "verdict", "the numbers"), rows, raw={0, 1, 2, 3, 4}
+    )
 
 
 def _sensitivity(result: ScenarioResult, figures: Mapping[str, bytes]) -> str:
@@ -161,18 +207,39 @@ def _sensitivity(result: ScenarioResult, figures: Mapping[str, bytes]) -> str:
     rows = []
     for p in result.sensitivity:
         m = p.run.metrics
-        rows.append((p.Gamma, p.P0_scale, m.status, m.rms_e1_tail, m.max_abs_e1_tail,
-                     p.run.extra.get("max_abs_e2_tail"), m.final_phat,
-                     *(badge(p.verdicts[i]) for i in ids)))
+        rows.append(
+            (
+                p.Gamma,
+                p.P0_scale,
+                m.status,
+                m.rms_e1_tail,
+                m.max_abs_e1_tail,
+                p.run.extra.get("max_abs_e2_tail"),
+                m.final_phat,
+                *(badge(p.verdicts[i]) for i in ids),
+            )
+        )
     n = 7
     out = [
         "<h3>Sensitivity to the settings the thesis does not give</h3>",
         f"<p>The design <code>{_e(sens.design)}</code> re-run with Gamma = each value times I "
         "and P1(0) = each scale times the chosen P1(0); the other settings as above. The last "
         "columns give each claim's verdict when this run replaces the chosen one.</p>",
-        table(("Gamma", "P1(0) scale", "status", "RMS e1 tail", "max |e1| tail",
-               "max |e2| tail", "phat(T)", *ids), rows, numeric={0, 1, 3, 4, 5, 6},
-              raw=set(range(n, n + len(ids)))),
+        table(
+            (
+                "Gamma",
+                "P1(0) scale",
+                "status",
+                "RMS e1 tail",
+                "max |e1| tail",
+                "max |e2| tail",
+                "phat(T)",
+                *ids,
+            ),
+            rows,
+            numeric={0, 1, 3, 4, 5, 6},
+            raw=set(range(n, n + len(ids))),
+        ),
     ]
     if "sensitivity" in figures:
         out.append(_figure(figures["sensitivity"], "tail RMS of e1 over the sweep"))
@@ -180,8 +247,10 @@ def _sensitivity(result: ScenarioResult, figures: Mapping[str, bytes]) -> str:
 
 
 def _figure(png: bytes, caption: str) -> str:
-    return (f'<figure><img alt="{_e(caption)}" src="{png_data_uri(png)}">'
-            f"<figcaption>{_e(caption)}</figcaption></figure>")
+    return (
+        f'<figure><img alt="{_e(caption)}" src="{png_data_uri(png)}">'
+        f"<figcaption>{_e(caption)}</figcaption></figure>"
+    )
 
 
 _CAPTIONS = {
@@ -194,26 +263,35 @@ _CAPTIONS = {
 }
 
 
-def scenario_section(result: ScenarioResult, figures: Mapping[str, bytes], *,
-                     level: int = 2) -> str:
+def scenario_section(
+    result: ScenarioResult, figures: Mapping[str, bytes], *, level: int = 2
+) -> str:
     """The HTML of one scenario: description, settings, choices, claims, metrics, figures."""
     s = result.scenario
     h, h3 = f"h{level}", f"h{level + 1}"
-    out = [f'<{h} id="{_e(s.name)}">{_e(s.title)}</{h}>',
-           f"<p><b>Scenario</b> <code>{_e(s.name)}</code>; <b>source</b>: {_e(s.source)}</p>"]
+    out = [
+        f'<{h} id="{_e(s.name)}">{_e(s.title)}</{h}>',
+        f"<p><b>Scenario</b> <code>{_e(s.name)}</code>; <b>source</b>: {_e(s.source)}</p>",
+    ]
     if s.quick:
-        out.append('<p class="quick">Quick mode: the runs were shortened for a smoke test '
-                   "(t_final and the sweep cut); the verdicts below are not the reproduction."
-                   "</p>")
-    out += [f"<p>{_e(s.description)}</p>".replace("\n", " "),
-            f"<{h3}>Settings</{h3}>", _settings(result),
-            f"<{h3}>Settings the thesis does not give, and what we chose</{h3}>",
-            _assumptions(result),
-            f"<{h3}>Claims and verdicts</{h3}>", _claims(result),
-            f"<{h3}>Metrics</{h3}>",
-            "<p>Tail = the last 20 % of the run. ∫u² dt is the control effort.</p>",
-            _metrics(result),
-            f"<{h3}>Figures</{h3}>"]
+        out.append(
+            '<p class="quick">Quick mode: the runs were shortened for a smoke test '
+            "(t_final and the sweep cut); the verdicts below are not the reproduction."
+            "</p>"
+        )
+    out += [
+        f"<p>{_e(s.description)}</p>".replace("\n", " "),
+        f"<{h3}>Settings</{h3}>",
+        _settings(result),
+        f"<{h3}>Settings the thesis does not give, and what we chose</{h3}>",
+        _assumptions(result),
+        f"<{h3}>Claims and verdicts</{h3}>",
+        _claims(result),
+        f"<{h3}>Metrics</{h3}>",
+        "<p>Tail = the last 20 % of the run. ∫u² dt is the control effort.</p>",
+        _metrics(result),
+        f"<{h3}>Figures</{h3}>",
+    ]
     for name, caption in _CAPTIONS.items():
         if name in figures:
             out.append(_figure(figures[name], f"{s.name}: {caption}"))
@@ -223,7 +301,15 @@ def scenario_section(result: ScenarioResult, figures: Mapping[str, bytes], *,
 
 def html_document(title: str, body: Sequence[str], *, intro: str = "") -> str:
     """A complete HTML page with the inline style sheet."""
-    return "\n".join([
-        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>{_e(title)}</h1>", intro, *body, "</body></html>", ""])
+    return "\n".join(
+        [
+            "<!DOCTYPE html>",
+            '<html lang="en"><head><meta charset="utf-8">',
+            f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
+            f"<h1>{_e(title)}</h1>",
+            intro,
+            *body,
+            "</body></html>",
+            "",
+        ]
+    )

@@ -34,8 +34,10 @@ def _figures(result: ScenarioResult, folder: Path) -> dict[str, bytes]:
     """Write ``folder/figures/<name>.png|svg``; return the PNG bytes by name."""
     from ._figures import save_figure, scenario_figures
 
-    return {name: save_figure(fig, folder / "figures", name)
-            for name, fig in scenario_figures(result).items()}
+    return {
+        name: save_figure(fig, folder / "figures", name)
+        for name, fig in scenario_figures(result).items()
+    }
 
 
 def write_run_report(result: ScenarioResult, folder: str | Path | None = None) -> Path:
@@ -62,17 +64,20 @@ def write_run_report(result: ScenarioResult, folder: str | Path | None = None) -
 def _write_run(result: ScenarioResult, folder: Path) -> tuple[Path, dict[str, bytes]]:
     folder.mkdir(parents=True, exist_ok=True)
     pngs = _figures(result, folder)
-    page = html_document(f"adaptrack run: {result.scenario.title}",
-                         [scenario_section(result, pngs)], intro=_stamp())
+    page = html_document(
+        f"adaptrack run: {result.scenario.title}", [scenario_section(result, pngs)], intro=_stamp()
+    )
     path = folder / "report.html"
     path.write_text(page, encoding="utf-8")
     return path, pngs
 
 
 def _stamp() -> str:
-    return (f"<p>adaptrack {_e(__version__)}, Python {_e(platform.python_version())}, "
-            f"{_e(platform.platform())}; generated {_e(time.strftime('%Y-%m-%d %H:%M:%S'))}."
-            "</p>")
+    return (
+        f"<p>adaptrack {_e(__version__)}, Python {_e(platform.python_version())}, "
+        f"{_e(platform.platform())}; generated {_e(time.strftime('%Y-%m-%d %H:%M:%S'))}."
+        "</p>"
+    )
 
 
 def _summary(results: Sequence[ScenarioResult]) -> str:
@@ -80,8 +85,14 @@ def _summary(results: Sequence[ScenarioResult]) -> str:
     rows = []
     for r in results:
         for c in r.claims:
-            rows.append((f'<a href="#{_e(r.scenario.name)}">{_e(r.scenario.name)}</a>',
-                         f"<code>{_e(c.claim.id)}</code>", _e(c.claim.text), badge(c.verdict)))
+            rows.append(
+                (
+                    f'<a href="#{_e(r.scenario.name)}">{_e(r.scenario.name)}</a>',
+                    f"<code>{_e(c.claim.id)}</code>",
+                    _e(c.claim.text),
+                    badge(c.verdict),
+                )
+            )
     return (
         "<h2>Summary</h2>"
         f"<p>{counts['holds']} claims hold, {counts['does not hold']} do not hold, "
@@ -96,8 +107,8 @@ def _plants_section(out: Path) -> str:
     md = (out / "plants.md").read_text(encoding="utf-8")
     return (
         '<h2 id="plants">Analysis of the bundled plants</h2>'
-        '<p>The first part of the reproduction: every bundled plant analysed by '
-        '<code>adaptrack.analyze</code> (linearizability, relative degree, zero dynamics, '
+        "<p>The first part of the reproduction: every bundled plant analysed by "
+        "<code>adaptrack.analyze</code> (linearizability, relative degree, zero dynamics, "
         'pure-feedback form). Also written as <a href="plants.md">plants.md</a> and '
         '<a href="plants.json">plants.json</a> next to this file; the Markdown follows.</p>'
         f"<details><summary>plants.md</summary><pre>{_e(md)}</pre></details>"
@@ -158,17 +169,25 @@ def reproduce(
     from ..scenarios._output import dump_json
 
     dump_json(out / "claims.json", records)
-    toc = "".join(f'<li><a href="#{_e(r.scenario.name)}">{_e(r.scenario.title)}</a></li>'
-                  for r in results)
-    intro = (_stamp() + "<p>Every simulation example of the thesis <i>Adaptive Tracking in "
-             "Feedback Linearizable Systems</i> that adaptrack ships, run and checked against "
-             "the thesis's own words.</p>"
-             + ('<p class="quick">Quick mode: shortened runs for a smoke test; these verdicts '
-                "are not the reproduction.</p>" if quick else "")
-             + f'<ul>{toc}<li><a href="#plants">Analysis of the bundled plants</a></li></ul>'
-             + _summary(results))
-    page = html_document("adaptrack — thesis reproduction", [*sections, _plants_section(out)],
-                         intro=intro)
+    toc = "".join(
+        f'<li><a href="#{_e(r.scenario.name)}">{_e(r.scenario.title)}</a></li>' for r in results
+    )
+    intro = (
+        _stamp() + "<p>Every simulation example of the thesis <i>Adaptive Tracking in "
+        "Feedback Linearizable Systems</i> that adaptrack ships, run and checked against "
+        "the thesis's own words.</p>"
+        + (
+            '<p class="quick">Quick mode: shortened runs for a smoke test; these verdicts '
+            "are not the reproduction.</p>"
+            if quick
+            else ""
+        )
+        + f'<ul>{toc}<li><a href="#plants">Analysis of the bundled plants</a></li></ul>'
+        + _summary(results)
+    )
+    page = html_document(
+        "adaptrack — thesis reproduction", [*sections, _plants_section(out)], intro=intro
+    )
     path = out / "report.html"
     path.write_text(page, encoding="utf-8")
     return path

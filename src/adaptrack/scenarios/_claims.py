@@ -50,8 +50,17 @@ import numpy as np
 
 from ._schema import MISSING, Fields
 
-__all__ = ["HOLDS", "NOT_HOLDS", "STATE_SIGNALS", "UNCLEAR", "ClaimSpec", "ClaimVerdict",
-           "adaptation_end", "evaluate_claim", "parse_claim"]
+__all__ = [
+    "HOLDS",
+    "NOT_HOLDS",
+    "STATE_SIGNALS",
+    "UNCLEAR",
+    "ClaimSpec",
+    "ClaimVerdict",
+    "adaptation_end",
+    "evaluate_claim",
+    "parse_claim",
+]
 
 HOLDS, NOT_HOLDS, UNCLEAR = "holds", "does not hold", "ambiguous"
 _ID = re.compile(r"^[A-Za-z0-9_.-]+$")
@@ -132,8 +141,7 @@ class ClaimSpec:
         return self.check.groups
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "text": self.text, "source": self.source,
-                "check": self.check.raw}
+        return {"id": self.id, "text": self.text, "source": self.source, "check": self.check.raw}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -151,15 +159,20 @@ class ClaimVerdict:
             "scenario": scenario,
             "claim": self.claim.id,
             "verdict": self.verdict,
-            "evidence": {"claim_text": self.claim.text, "source": self.claim.source,
-                         "check": self.claim.check.raw, "summary": self.summary,
-                         "values": self.values},
+            "evidence": {
+                "claim_text": self.claim.text,
+                "source": self.claim.source,
+                "check": self.claim.check.raw,
+                "summary": self.summary,
+                "values": self.values,
+            },
         }
 
 
 # -------------------------------------------------------------------- parsing
-def _select(f: Fields, key: str, labels: set[str], groups: Mapping[str, list[str]],
-            adaptive: set[str]) -> tuple[tuple[str, ...], set[str]]:
+def _select(
+    f: Fields, key: str, labels: set[str], groups: Mapping[str, list[str]], adaptive: set[str]
+) -> tuple[tuple[str, ...], set[str]]:
     v = f.raw(key)
     items = v if isinstance(v, list) else [v]
     order = [lab for g in groups.values() for lab in g]
@@ -167,8 +180,11 @@ def _select(f: Fields, key: str, labels: set[str], groups: Mapping[str, list[str
     used: set[str] = set()
     for item in items:
         if not isinstance(item, str):
-            f.fail(f"must be a run selector (a label, a design label, 'all', 'all-adaptive', "
-                   f"'all-nonadaptive') or a list of them; got {item!r}", key=key)
+            f.fail(
+                f"must be a run selector (a label, a design label, 'all', 'all-adaptive', "
+                f"'all-nonadaptive') or a list of them; got {item!r}",
+                key=key,
+            )
             return (), used
         if item == "all":
             chosen = order
@@ -191,8 +207,9 @@ def _select(f: Fields, key: str, labels: set[str], groups: Mapping[str, list[str
     return tuple(out), used
 
 
-def _parse_check(f: Fields, labels: set[str], groups: Mapping[str, list[str]],
-                 adaptive: set[str]) -> Check | None:
+def _parse_check(
+    f: Fields, labels: set[str], groups: Mapping[str, list[str]], adaptive: set[str]
+) -> Check | None:
     kind = f.string("kind", required=True)
     if kind is MISSING:
         return None
@@ -239,9 +256,13 @@ def _parse_check(f: Fields, labels: set[str], groups: Mapping[str, list[str]],
     elif kind == "signal_vanishes":
         signal = f.string("signal")
         if not isinstance(signal, str) or not (
-                signal in STATE_SIGNALS or (signal.startswith("c:") and len(signal) > 2)):
-            f.fail(f"must be one of {', '.join(STATE_SIGNALS)} or c:<controller state name>; "
-                   f"got {signal!r}", key="signal")
+            signal in STATE_SIGNALS or (signal.startswith("c:") and len(signal) > 2)
+        ):
+            f.fail(
+                f"must be one of {', '.join(STATE_SIGNALS)} or c:<controller state name>; "
+                f"got {signal!r}",
+                key="signal",
+            )
         kw["signal"], kw["threshold"] = signal, f.number("below", positive=True)
         if "settle" in f.data:
             kw["settle"] = f.number("settle", positive=True)
@@ -263,8 +284,9 @@ def _parse_check(f: Fields, labels: set[str], groups: Mapping[str, list[str]],
     return Check(**kw)
 
 
-def parse_claim(f: Fields, labels: set[str], groups: Mapping[str, list[str]],
-                adaptive: set[str]) -> ClaimSpec | None:
+def parse_claim(
+    f: Fields, labels: set[str], groups: Mapping[str, list[str]], adaptive: set[str]
+) -> ClaimSpec | None:
     """One ``[[claim]]`` table: ``id``, ``text``, optional ``source``, ``check``."""
     f.allow(("id", "text", "source", "check"))
     n0 = len(f.problems)
@@ -307,20 +329,23 @@ def _evaluate(c: Check, runs: Mapping[str, RunLike]) -> tuple[str, str, dict[str
             ok = all(r.ok for r in sel) and all(v < c.threshold for v in vals.values())
         if c.kind == "converges" and c.extra is not None:
             whole = c.metric.removesuffix("_tail")
-            ratios = {r.label: (r.value(c.metric) or 0.0) / max(r.value(whole) or 0.0, 1e-300)
-                      for r in sel}
+            ratios = {
+                r.label: (r.value(c.metric) or 0.0) / max(r.value(whole) or 0.0, 1e-300)
+                for r in sel
+            }
             values[f"{c.metric}/{whole}"] = ratios
             ok = ok and all(q <= c.extra for q in ratios.values())
-            parts.append(f"tail/whole ratio max {max(ratios.values()):.3g} "
-                         f"(needs <= {c.extra:g})")
+            parts.append(f"tail/whole ratio max {max(ratios.values()):.3g} (needs <= {c.extra:g})")
         summary = "; ".join(parts) + f"; required {rel} {c.threshold:g}"
         return (HOLDS if ok else NOT_HOLDS), summary, values
     if c.kind == "better_than":
         a, b = [runs[x] for x in c.a], [runs[x] for x in c.b]
         va, vb = {r.label: r.value(c.metric) for r in a}, {r.label: r.value(c.metric) for r in b}
         values = {"a": va, "b": vb, "factor": c.extra or 1.0}
-        text = (f"a: {', '.join(f'{k} {_g(v)}{_status(runs[k])}' for k, v in va.items())}; "
-                f"b: {', '.join(f'{k} {_g(v)}{_status(runs[k])}' for k, v in vb.items())}")
+        text = (
+            f"a: {', '.join(f'{k} {_g(v)}{_status(runs[k])}' for k, v in va.items())}; "
+            f"b: {', '.join(f'{k} {_g(v)}{_status(runs[k])}' for k, v in vb.items())}"
+        )
         if not all(r.ok for r in a):
             return NOT_HOLDS, f"{c.metric}: {text}; a run of a did not end OK", values
         b_ok = [v for k, v in vb.items() if runs[k].ok]
@@ -330,15 +355,23 @@ def _evaluate(c: Check, runs: Mapping[str, RunLike]) -> tuple[str, str, dict[str
         ok = all(worst_a * (c.extra or 1.0) < v for v in b_ok)
         ratio = (min(b_ok) / worst_a if worst_a > 0 else math.inf) if b_ok else math.inf
         values["ratio_min_b_over_max_a"] = ratio
-        return (HOLDS if ok else NOT_HOLDS), (f"{c.metric}: {text}; min(b)/max(a) = "
-                                              f"{ratio:.3g} (needs > {c.extra or 1.0:g})"), values
+        return (
+            (HOLDS if ok else NOT_HOLDS),
+            (f"{c.metric}: {text}; min(b)/max(a) = {ratio:.3g} (needs > {c.extra or 1.0:g})"),
+            values,
+        )
     if c.kind == "lyapunov_ok":
         checks = {r.label: r.value("lyapunov_max_increase") for r in sel}
         oks = {r.label: r.value("lyapunov_ok") for r in sel}
-        values = {"lyapunov_max_increase": checks, "lyapunov_ok": oks,
-                  "lyapunov_slack": {r.label: r.value("lyapunov_slack") for r in sel}}
-        summary = "; ".join(f"{k}: max rise {_g(v)} (slack {_g(values['lyapunov_slack'][k])})"
-                            f"{_status(runs[k])}" for k, v in checks.items())
+        values = {
+            "lyapunov_max_increase": checks,
+            "lyapunov_ok": oks,
+            "lyapunov_slack": {r.label: r.value("lyapunov_slack") for r in sel},
+        }
+        summary = "; ".join(
+            f"{k}: max rise {_g(v)} (slack {_g(values['lyapunov_slack'][k])}){_status(runs[k])}"
+            for k, v in checks.items()
+        )
         if any(v is None for v in oks.values()):
             return UNCLEAR, summary + " (a run has no Lyapunov function)", values
         return (HOLDS if all(oks.values()) else NOT_HOLDS), summary, values
@@ -349,17 +382,21 @@ def _evaluate(c: Check, runs: Mapping[str, RunLike]) -> tuple[str, str, dict[str
         if any(v is None for v in vals.values()):
             return UNCLEAR, summary + " (undefined)", {name: vals}
         ok = all(r.ok for r in sel) and all(v < c.threshold for v in vals.values())
-        return (HOLDS if ok else NOT_HOLDS), summary + f"; required < {c.threshold:g}", {
-            name: vals}
+        return (HOLDS if ok else NOT_HOLDS), summary + f"; required < {c.threshold:g}", {name: vals}
     if c.kind == "parameters_converge":
         vals = {r.label: r.value("max_rel_parameter_error") for r in sel}
-        summary = "; ".join(f"{k}: max_i |phat_i(T) - p_i|/|p_i| = {_g(v)}{_status(runs[k])}"
-                            for k, v in vals.items())
+        summary = "; ".join(
+            f"{k}: max_i |phat_i(T) - p_i|/|p_i| = {_g(v)}{_status(runs[k])}"
+            for k, v in vals.items()
+        )
         if any(v is None for v in vals.values()):
             return UNCLEAR, summary, {"max_rel_parameter_error": vals}
         ok = all(r.ok for r in sel) and all(v <= c.threshold for v in vals.values())
-        return (HOLDS if ok else NOT_HOLDS), summary + f"; required <= {c.threshold:g}", {
-            "max_rel_parameter_error": vals}
+        return (
+            (HOLDS if ok else NOT_HOLDS),
+            summary + f"; required <= {c.threshold:g}",
+            {"max_rel_parameter_error": vals},
+        )
     if c.kind == "signal_vanishes":
         return _signal_vanishes(c, sel, runs)
     if c.kind == "all_of":
@@ -371,16 +408,30 @@ def _evaluate(c: Check, runs: Mapping[str, RunLike]) -> tuple[str, str, dict[str
             verdict = UNCLEAR
         else:
             verdict = HOLDS
-        summary = " | ".join(f"[{s.kind}: {v}] {t}" for s, (v, t, _) in zip(
-            c.checks, results, strict=True))
-        return verdict, summary, {f"{i}:{s.kind}": val for i, (s, (_, _, val)) in enumerate(
-            zip(c.checks, results, strict=True))}
+        summary = " | ".join(
+            f"[{s.kind}: {v}] {t}" for s, (v, t, _) in zip(c.checks, results, strict=True)
+        )
+        return (
+            verdict,
+            summary,
+            {
+                f"{i}:{s.kind}": val
+                for i, (s, (_, _, val)) in enumerate(zip(c.checks, results, strict=True))
+            },
+        )
     # manual
-    values = {lab: {"final_phat": runs[lab].value("final_phat"),
-                    "true_p": runs[lab].value("true_p"), "status": runs[lab].status}
-              for lab in c.runs}
-    shown = "; ".join(f"{lab}: phat(T) = {_list(v['final_phat'])} (true {_list(v['true_p'])})"
-                      f"{_status(runs[lab])}" for lab, v in values.items())
+    values = {
+        lab: {
+            "final_phat": runs[lab].value("final_phat"),
+            "true_p": runs[lab].value("true_p"),
+            "status": runs[lab].status,
+        }
+        for lab in c.runs
+    }
+    shown = "; ".join(
+        f"{lab}: phat(T) = {_list(v['final_phat'])} (true {_list(v['true_p'])}){_status(runs[lab])}"
+        for lab, v in values.items()
+    )
     return UNCLEAR, f"not decided by numbers: {c.reason}" + (f"; {shown}" if shown else ""), values
 
 
@@ -401,22 +452,29 @@ def _window(run: RunLike, c: Check, t: np.ndarray) -> tuple[float | None, str]:
     rate = run.signal("phat_dot")
     if rate is None:
         return None, "the run has no estimates (phat'), so adaptation cannot end"
-    t_a = adaptation_end(np.asarray(rate[0], dtype=float), np.asarray(rate[1], dtype=float),
-                         c.settle)
+    t_a = adaptation_end(
+        np.asarray(rate[0], dtype=float), np.asarray(rate[1], dtype=float), c.settle
+    )
     if t_a is None:
         return None, f"|phat'| >= {c.settle:g} at the end: adaptation has not ended"
     return max(tail, t_a), ""
 
 
-def _signal_vanishes(c: Check, sel: list[RunLike], runs: Mapping[str, RunLike]
-                     ) -> tuple[str, str, dict[str, Any]]:
+def _signal_vanishes(
+    c: Check, sel: list[RunLike], runs: Mapping[str, RunLike]
+) -> tuple[str, str, dict[str, Any]]:
     per: dict[str, dict[str, Any]] = {}
     parts, undefined, failed = [], False, False
     for r in sel:
         sig = r.signal(c.signal)
-        rec: dict[str, Any] = {"status": r.status, "adaptation_end": None,
-                               "window_start": None, "window_max": None, "run_max": None,
-                               "ratio": None}
+        rec: dict[str, Any] = {
+            "status": r.status,
+            "adaptation_end": None,
+            "window_start": None,
+            "window_max": None,
+            "run_max": None,
+            "ratio": None,
+        }
         per[r.label] = rec
         why = ""
         if sig is None:
@@ -426,9 +484,9 @@ def _signal_vanishes(c: Check, sel: list[RunLike], runs: Mapping[str, RunLike]
             t_a, why = _window(r, c, t)
             if c.settle is not None and r.signal("phat_dot") is not None:
                 rate = r.signal("phat_dot")
-                rec["adaptation_end"] = adaptation_end(np.asarray(rate[0], dtype=float),
-                                                       np.asarray(rate[1], dtype=float),
-                                                       c.settle)
+                rec["adaptation_end"] = adaptation_end(
+                    np.asarray(rate[0], dtype=float), np.asarray(rate[1], dtype=float), c.settle
+                )
             if t_a is not None:
                 inside = v[t >= t_a]
                 if inside.size < 2:
@@ -446,15 +504,22 @@ def _signal_vanishes(c: Check, sel: list[RunLike], runs: Mapping[str, RunLike]
             continue
         ok = rec["window_max"] < c.threshold and (c.extra is None or rec["ratio"] <= c.extra)
         failed = failed or not ok
-        ended = (f"adaptation ended at t = {rec['adaptation_end']:.4g}, "
-                 if rec["adaptation_end"] is not None else "")
-        parts.append(f"{r.label}: {ended}max |{c.signal}| on [{rec['window_start']:.4g}, T] = "
-                     f"{rec['window_max']:.3g} (whole run {rec['run_max']:.3g}, ratio "
-                     f"{rec['ratio']:.3g}){_status(r)}")
+        ended = (
+            f"adaptation ended at t = {rec['adaptation_end']:.4g}, "
+            if rec["adaptation_end"] is not None
+            else ""
+        )
+        parts.append(
+            f"{r.label}: {ended}max |{c.signal}| on [{rec['window_start']:.4g}, T] = "
+            f"{rec['window_max']:.3g} (whole run {rec['run_max']:.3g}, ratio "
+            f"{rec['ratio']:.3g}){_status(r)}"
+        )
     need = f"required < {c.threshold:g}" + (
-        f" and ratio <= {c.extra:g}" if c.extra is not None else "")
-    window = ("window: last 20 % of the run" + (
-        f", from when |phat'| < {c.settle:g} for good" if c.settle is not None else ""))
+        f" and ratio <= {c.extra:g}" if c.extra is not None else ""
+    )
+    window = "window: last 20 % of the run" + (
+        f", from when |phat'| < {c.settle:g} for good" if c.settle is not None else ""
+    )
     summary = "; ".join(parts) + f"; {need}; {window}"
     verdict = NOT_HOLDS if failed else (UNCLEAR if undefined else HOLDS)
     return verdict, summary, {c.signal: per}
@@ -468,4 +533,3 @@ def evaluate_claim(claim: ClaimSpec, runs: Mapping[str, RunLike]) -> ClaimVerdic
     """Decide ``claim`` on the runs (by label); see the module docstring for each kind."""
     verdict, summary, values = _evaluate(claim.check, runs)
     return ClaimVerdict(claim=claim, verdict=verdict, summary=summary, values=values)
-

@@ -41,16 +41,40 @@ __all__ = ["COLUMNS", "Comparison", "compare"]
 
 #: the keys of every row of the comparison table, in order
 COLUMNS: tuple[str, ...] = (
-    "label", "design", "status", "status_reason",
-    "rms_e1", "max_abs_e1", "rms_e1_tail", "max_abs_e1_tail", "iae",
-    "control_effort", "max_abs_u", "settling_time",
-    "final_phat", "true_p", "final_parameter_error",
-    "lyapunov_checked", "lyapunov_ok", "lyapunov_max_increase",
+    "label",
+    "design",
+    "status",
+    "status_reason",
+    "rms_e1",
+    "max_abs_e1",
+    "rms_e1_tail",
+    "max_abs_e1_tail",
+    "iae",
+    "control_effort",
+    "max_abs_u",
+    "settling_time",
+    "final_phat",
+    "true_p",
+    "final_parameter_error",
+    "lyapunov_checked",
+    "lyapunov_ok",
+    "lyapunov_max_increase",
 )
 #: columns of the Markdown / HTML table (the vectors and the reason are left to the JSON)
-_SHOWN = ("label", "design", "status", "rms_e1", "max_abs_e1", "rms_e1_tail",
-          "max_abs_e1_tail", "iae", "control_effort", "settling_time",
-          "final_parameter_error", "lyapunov_ok")
+_SHOWN = (
+    "label",
+    "design",
+    "status",
+    "rms_e1",
+    "max_abs_e1",
+    "rms_e1_tail",
+    "max_abs_e1_tail",
+    "iae",
+    "control_effort",
+    "settling_time",
+    "final_parameter_error",
+    "lyapunov_ok",
+)
 _STYLES = ("-", "--", "-.", ":")
 
 
@@ -106,29 +130,38 @@ class Comparison:
     def to_json(self) -> dict[str, Any]:
         """``comparison.json`` (plain JSON types; non-finite numbers as null)."""
         first = self.result.runs[0].metrics if self.result.runs else None
-        return clean_json({
-            "scenario": self.scenario.name,
-            "title": self.scenario.title,
-            "quick": bool(self.scenario.quick),
-            "t_final": self.scenario.simulation.t_final,
-            "tail_fraction": TAIL_FRACTION,
-            "tail_definition": "last 20 % of the run",
-            "settle_band": first.settle_band if first else None,
-            "columns": list(COLUMNS),
-            "runs": list(self.rows),
-            "claims": [{"claim": c.claim.id, "verdict": c.verdict, "summary": c.summary}
-                       for c in self.result.claims],
-            "figures": list(figure_names(self.result.runs)),
-            "run_folder": self.scenario.name,
-        })
+        return clean_json(
+            {
+                "scenario": self.scenario.name,
+                "title": self.scenario.title,
+                "quick": bool(self.scenario.quick),
+                "t_final": self.scenario.simulation.t_final,
+                "tail_fraction": TAIL_FRACTION,
+                "tail_definition": "last 20 % of the run",
+                "settle_band": first.settle_band if first else None,
+                "columns": list(COLUMNS),
+                "runs": list(self.rows),
+                "claims": [
+                    {"claim": c.claim.id, "verdict": c.verdict, "summary": c.summary}
+                    for c in self.result.claims
+                ],
+                "figures": list(figure_names(self.result.runs)),
+                "run_folder": self.scenario.name,
+            }
+        )
 
     def to_markdown(self) -> str:
         """The table (and the claims' verdicts) as Markdown."""
-        lines = [f"# Comparison: {self.scenario.title}", "",
-                 f"Scenario `{self.scenario.name}`; tail = the last 20 % of the run.", "",
-                 "| " + " | ".join(_SHOWN) + " |",
-                 "|" + "|".join("---" if k in ("label", "design", "status") else "---:"
-                                for k in _SHOWN) + "|"]
+        lines = [
+            f"# Comparison: {self.scenario.title}",
+            "",
+            f"Scenario `{self.scenario.name}`; tail = the last 20 % of the run.",
+            "",
+            "| " + " | ".join(_SHOWN) + " |",
+            "|"
+            + "|".join("---" if k in ("label", "design", "status") else "---:" for k in _SHOWN)
+            + "|",
+        ]
         for r in self.rows:
             lines.append("| " + " | ".join(_fmt(r[k]) for k in _SHOWN) + " |")
         if self.result.claims:
@@ -164,10 +197,16 @@ def _figure(rows: int) -> tuple[Figure, list[Any]]:
 
 def _styles(runs: tuple[RunResult, ...] | list[RunResult]):
     for i, run in enumerate(runs):
-        label = run.label if run.ok else f"{run.label} ({run.status} at t = " \
-            f"{run.trajectory.t_stop:.3g})"
-        yield run, label, {"color": f"C{i % 10}", "linestyle": _STYLES[(i // 10) % 4],
-                           "linewidth": 1.1}
+        label = (
+            run.label
+            if run.ok
+            else f"{run.label} ({run.status} at t = {run.trajectory.t_stop:.3g})"
+        )
+        yield (
+            run,
+            label,
+            {"color": f"C{i % 10}", "linestyle": _STYLES[(i // 10) % 4], "linewidth": 1.1},
+        )
 
 
 def _finish(ax: Any, ylabel: str) -> None:
@@ -182,13 +221,14 @@ def figure_names(runs: tuple[RunResult, ...] | list[RunResult]) -> tuple[str, ..
     return ("e1", "u", "phat") if adaptive else ("e1", "u")
 
 
-def overlay_figures(runs: tuple[RunResult, ...] | list[RunResult],
-                    title: str) -> dict[str, Figure]:
+def overlay_figures(runs: tuple[RunResult, ...] | list[RunResult], title: str) -> dict[str, Figure]:
     """e1 (linear and |e1| on a log axis), u and phat of every run on shared axes."""
     figs: dict[str, Any] = {}
     fig, (ax, axlog) = _figure(2)
-    peak = max((float(np.nanmax(np.abs(r.trajectory.e[:, 0]))) for r in runs
-                if r.trajectory.e.shape[0]), default=1.0)
+    peak = max(
+        (float(np.nanmax(np.abs(r.trajectory.e[:, 0]))) for r in runs if r.trajectory.e.shape[0]),
+        default=1.0,
+    )
     floor = max(peak, 1e-300) * 1e-10
     for run, label, style in _styles(runs):
         t, e = run.trajectory.t, run.trajectory.e[:, 0]
@@ -217,8 +257,13 @@ def overlay_figures(runs: tuple[RunResult, ...] | list[RunResult],
         for j, ax in enumerate(axes):
             for run, label, style in _styles(adaptive):
                 ax.plot(run.trajectory.t, run.trajectory.phat[:, j], label=label, **style)
-            ax.axhline(true[j], color="black", linestyle="--", linewidth=1.2,
-                       label=f"true {names[j]} = {true[j]:g}")
+            ax.axhline(
+                true[j],
+                color="black",
+                linestyle="--",
+                linewidth=1.2,
+                label=f"true {names[j]} = {true[j]:g}",
+            )
             _finish(ax, f"{names[j]}hat")
         axes[-1].set_xlabel("t [s]")
         fig.suptitle(f"{title}: parameter estimates (true values dashed)")
@@ -241,18 +286,28 @@ def _save(fig: Figure, folder: Path, name: str) -> bytes:
 def _html(comp: Comparison, pngs: dict[str, bytes]) -> str:
     e = html.escape
     head = "".join(f"<th>{e(k)}</th>" for k in _SHOWN)
-    body = "".join("<tr>" + "".join(f"<td>{e(_fmt(r[k]))}</td>" for k in _SHOWN) + "</tr>"
-                   for r in comp.rows)
-    claims = "".join(f"<tr><td>{e(c.claim.id)}</td><td>{e(c.verdict)}</td>"
-                     f"<td>{e(c.summary)}</td></tr>" for c in comp.result.claims)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{e(_fmt(r[k]))}</td>" for k in _SHOWN) + "</tr>" for r in comp.rows
+    )
+    claims = "".join(
+        f"<tr><td>{e(c.claim.id)}</td><td>{e(c.verdict)}</td><td>{e(c.summary)}</td></tr>"
+        for c in comp.result.claims
+    )
     figs = "".join(
         f'<figure><img alt="{e(name)}" src="data:image/png;base64,'
         f'{base64.b64encode(png).decode("ascii")}"><figcaption>{e(name)}</figcaption></figure>'
-        for name, png in pngs.items())
-    claim_table = (f"<h2>Claims</h2><table><tr><th>claim</th><th>verdict</th><th>numbers</th>"
-                   f"</tr>{claims}</table>") if claims else ""
+        for name, png in pngs.items()
+    )
+    claim_table = (
+        (
+            f"<h2>Claims</h2><table><tr><th>claim</th><th>verdict</th><th>numbers</th>"
+            f"</tr>{claims}</table>"
+        )
+        if claims
+        else ""
+    )
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>adaptrack compare: {e(comp.scenario.name)}</title><style>"
         "body{font-family:sans-serif;max-width:70em;margin:1em auto;padding:0 1em}"
         "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #ccc;"
@@ -308,15 +363,19 @@ def compare(
     ScenarioError
         A bad scenario (file, name or option).
     """
-    scenario = (scenario_or_name if isinstance(scenario_or_name, Scenario)
-                else load_scenario(scenario_or_name))
+    scenario = (
+        scenario_or_name
+        if isinstance(scenario_or_name, Scenario)
+        else load_scenario(scenario_or_name)
+    )
     if quick and not scenario.quick:
         scenario = scenario.quick_version()
     scenario = dataclasses.replace(scenario, sensitivity=None)
     folder = Path(out_dir) / f"{scenario.name}-compare" if out_dir is not None else None
     result = run_scenario(scenario, out_dir=folder, progress=progress)
-    comp = Comparison(scenario=scenario, result=result,
-                      rows=tuple(row(r) for r in result.runs), out_dir=folder)
+    comp = Comparison(
+        scenario=scenario, result=result, rows=tuple(row(r) for r in result.runs), out_dir=folder
+    )
     if folder is not None:
         write_comparison(comp)
     return comp

@@ -34,12 +34,27 @@ from ._specs import (
     parse_simulation,
 )
 
-__all__ = ["QUICK_N_POINTS", "QUICK_T_FINAL", "Scenario", "bundled_scenarios", "load_scenario",
-           "parse_scenario"]
+__all__ = [
+    "QUICK_N_POINTS",
+    "QUICK_T_FINAL",
+    "Scenario",
+    "bundled_scenarios",
+    "load_scenario",
+    "parse_scenario",
+]
 
 _TOP_KEYS = (
-    "name", "title", "description", "source", "plant", "reference", "simulation",
-    "design", "claim", "assumption", "sensitivity",
+    "name",
+    "title",
+    "description",
+    "source",
+    "plant",
+    "reference",
+    "simulation",
+    "design",
+    "claim",
+    "assumption",
+    "sensitivity",
 )
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
 #: ``--quick`` runs stop at this time (or earlier when t_final is shorter) ...
@@ -125,8 +140,10 @@ class Scenario:
                 "file": self.plant_file,
                 "content_hash": self.plant.content_hash,
                 "true_parameters": {
-                    str(s): float(v) for s, v in zip(self.plant.parameter_symbols,
-                                                     self.plant.true_values, strict=True)
+                    str(s): float(v)
+                    for s, v in zip(
+                        self.plant.parameter_symbols, self.plant.true_values, strict=True
+                    )
                 },
             },
             "reference": [r.to_dict() for r in self.reference],
@@ -177,8 +194,8 @@ def load_scenario(source: str | Path) -> Scenario:
         source,
         kind="scenario file or bundled scenario",
         bundled=bundled_scenarios(),
-        bundled_text=lambda name: _bundled_root().joinpath(f"{name}.toml").read_text(
-            encoding="utf-8"
+        bundled_text=lambda name: (
+            _bundled_root().joinpath(f"{name}.toml").read_text(encoding="utf-8")
         ),
         error=ScenarioError,
     )
@@ -279,4 +296,3 @@ def parse_scenario(
         sensitivity=sensitivity,
         path=None,
     )
-

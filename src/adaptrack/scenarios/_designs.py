@@ -29,8 +29,17 @@ METHODS: dict[str, tuple[str, ...]] = {
     "nonadaptive": (*_GAIN_KEYS, "phat"),
     "mrac": (*_GAIN_KEYS, "Gamma", "P0", "a0", "Q", "phat0", "variant", *_ROBUST_KEYS),
     "pole_placement": (*_GAIN_KEYS, "Gamma", "Q2", "phat0", *_ROBUST_KEYS),
-    "input_output": (*_GAIN_KEYS, "Gamma", "P0", "a0", "phat0", "zero_dynamics_feedback",
-                     "algorithm", "Q2", *_ROBUST_KEYS),
+    "input_output": (
+        *_GAIN_KEYS,
+        "Gamma",
+        "P0",
+        "a0",
+        "phat0",
+        "zero_dynamics_feedback",
+        "algorithm",
+        "Q2",
+        *_ROBUST_KEYS,
+    ),
     "augmented_error": (*_GAIN_KEYS, "Gamma", "phat0", "filter_init", *_ROBUST_KEYS),
 }
 #: the adaptive methods and the option that holds their initial estimates
@@ -64,8 +73,12 @@ class DesignSpec:
         return _SLUG.sub("_", self.label).strip("_") or "run"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"label": self.label, "group": self.group, "method": self.method,
-                "options": self.options}
+        return {
+            "label": self.label,
+            "group": self.group,
+            "method": self.method,
+            "options": self.options,
+        }
 
 
 def _vector_or_list(f: Fields, key: str, q: int) -> list[list[float]] | None:
@@ -86,8 +99,9 @@ def _vector_or_list(f: Fields, key: str, q: int) -> list[list[float]] | None:
         if any(x is None for x in vals):
             return None
         if len(vals) != q:
-            f.fail(f"each vector needs {q} entries (one per unknown parameter); got {vec!r}",
-                   key=key)
+            f.fail(
+                f"each vector needs {q} entries (one per unknown parameter); got {vec!r}", key=key
+            )
             return None
         out.append(vals)
     return out
@@ -104,8 +118,10 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
     if not isinstance(label, str) or not isinstance(method, str):
         return []
     if not label.strip() or label in SELECTORS:
-        f.fail(f"must be a non-empty name other than {', '.join(SELECTORS)}; got {label!r}",
-               key="label")
+        f.fail(
+            f"must be a non-empty name other than {', '.join(SELECTORS)}; got {label!r}",
+            key="label",
+        )
     if method not in METHODS:
         f.fail(f"unknown method {method!r} (allowed: {', '.join(METHODS)})", key="method")
         return []
@@ -113,15 +129,16 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
     n0 = len(f.problems)
     given = [k for k in _GAIN_KEYS if k in f.data]
     if len(given) != 1:
-        f.fail(f"give exactly one of {', '.join(_GAIN_KEYS)}; got "
-               f"{', '.join(given) or 'none'}", key=None)
+        f.fail(
+            f"give exactly one of {', '.join(_GAIN_KEYS)}; got {', '.join(given) or 'none'}",
+            key=None,
+        )
     opts: dict[str, Any] = {}
     for key in given:
         v = f.raw(key)
         if isinstance(v, list) and v and all(isinstance(r, list) for r in v):
             # one list per output (MIMO)
-            bad = [x for r in v for x in r
-                   if isinstance(x, bool) or not isinstance(x, int | float)]
+            bad = [x for r in v for x in r if isinstance(x, bool) or not isinstance(x, int | float)]
             if bad:
                 f.fail(f"must hold numbers only; got {v!r}", key=key)
             opts[key] = [[float(x) for x in r] for r in v] if not bad else None
@@ -141,25 +158,28 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
     variant = f.string("variant")
     if variant is not MISSING:
         if variant not in _VARIANTS:
-            f.fail(f"unknown variant {variant!r} (allowed: {', '.join(_VARIANTS)})",
-                   key="variant")
+            f.fail(f"unknown variant {variant!r} (allowed: {', '.join(_VARIANTS)})", key="variant")
         opts["variant"] = variant
     if method == "mrac":
         if "Gamma" not in f.data:
-            f.fail("required for method = 'mrac' (the adaptation law uses Gamma^-1)",
-                   key="Gamma")
+            f.fail("required for method = 'mrac' (the adaptation law uses Gamma^-1)", key="Gamma")
         if "P0" not in f.data:
-            f.fail("required for method = 'mrac' (P1(0) > 0: a number times I or n x n)",
-                   key="P0")
+            f.fail("required for method = 'mrac' (P1(0) > 0: a number times I or n x n)", key="P0")
     if method == "pole_placement" and "Gamma" not in f.data:
-        f.fail("required for method = 'pole_placement' (the adaptation law uses Gamma^-1)",
-               key="Gamma")
+        f.fail(
+            "required for method = 'pole_placement' (the adaptation law uses Gamma^-1)", key="Gamma"
+        )
     if method == "augmented_error" and "Gamma" not in f.data:
-        f.fail("required for method = 'augmented_error' (the adaptation law uses Gamma)",
-               key="Gamma")
-    estimate_key = {"nonadaptive": "phat", "mrac": "phat0", "pole_placement": "phat0",
-                    "input_output": "phat0", "augmented_error": "phat0"}.get(
-        method)
+        f.fail(
+            "required for method = 'augmented_error' (the adaptation law uses Gamma)", key="Gamma"
+        )
+    estimate_key = {
+        "nonadaptive": "phat",
+        "mrac": "phat0",
+        "pole_placement": "phat0",
+        "input_output": "phat0",
+        "augmented_error": "phat0",
+    }.get(method)
     vectors: list[list[float]] | None = [None]  # type: ignore[list-item]
     if estimate_key is not None:
         q = plant.n_parameters if plant is not None else 0

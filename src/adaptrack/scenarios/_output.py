@@ -55,8 +55,9 @@ def clean_json(value: Any) -> Any:
 
 def dump_json(path: Path, value: Any) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(clean_json(value), indent=2, allow_nan=False) + "\n",
-                    encoding="utf-8")
+    path.write_text(
+        json.dumps(clean_json(value), indent=2, allow_nan=False) + "\n", encoding="utf-8"
+    )
     return path
 
 
@@ -93,8 +94,7 @@ def manifest(result: ScenarioResult) -> dict[str, Any]:
     import numpy
     import sympy
 
-    packages = {"adaptrack": __version__, "numpy": numpy.__version__,
-                "sympy": sympy.__version__}
+    packages = {"adaptrack": __version__, "numpy": numpy.__version__, "sympy": sympy.__version__}
     for dist in ("numba", "scipy", "xarray", "matplotlib"):
         packages[dist] = _version(dist)
     runs = [*result.runs, *(p.run for p in result.sensitivity)]
@@ -112,8 +112,10 @@ def manifest(result: ScenarioResult) -> dict[str, Any]:
         "seeds": {},
         "seeds_note": "no random numbers are drawn: every run is deterministic",
         "seconds": {"total": result.seconds, **{r.label: r.seconds for r in runs}},
-        "solver_work": {r.label: {"nfev": int(r.trajectory.nfev),
-                                  "nsteps": int(r.trajectory.nsteps)} for r in runs},
+        "solver_work": {
+            r.label: {"nfev": int(r.trajectory.nfev), "nsteps": int(r.trajectory.nsteps)}
+            for r in runs
+        },
         "data_files": data_files(result),
     }
 
@@ -133,15 +135,27 @@ def sensitivity_json(result: ScenarioResult) -> dict[str, Any] | None:
     points = []
     for p in result.sensitivity:
         m = p.run.metrics
-        points.append({
-            "label": p.run.label, "Gamma": p.Gamma, "P0_scale": p.P0_scale,
-            "status": m.status, "status_reason": m.status_reason,
-            "rms_e1": m.rms_e1, "rms_e1_tail": m.rms_e1_tail,
-            "max_abs_e1_tail": m.max_abs_e1_tail, "final_phat": m.final_phat,
-            "lyapunov_ok": p.run.lyapunov.ok, "claims": p.verdicts,
-        })
-    return {"scenario": result.scenario.name, "design": sens.design,
-            "tail_definition": "last 20 % of the run", "points": points}
+        points.append(
+            {
+                "label": p.run.label,
+                "Gamma": p.Gamma,
+                "P0_scale": p.P0_scale,
+                "status": m.status,
+                "status_reason": m.status_reason,
+                "rms_e1": m.rms_e1,
+                "rms_e1_tail": m.rms_e1_tail,
+                "max_abs_e1_tail": m.max_abs_e1_tail,
+                "final_phat": m.final_phat,
+                "lyapunov_ok": p.run.lyapunov.ok,
+                "claims": p.verdicts,
+            }
+        )
+    return {
+        "scenario": result.scenario.name,
+        "design": sens.design,
+        "tail_definition": "last 20 % of the run",
+        "points": points,
+    }
 
 
 def write_results(result: ScenarioResult, out_dir: str | Path) -> Path:

@@ -18,8 +18,15 @@ from ._config import Scenario
 from ._designs import METHODS, DesignSpec
 from ._schema import ScenarioError
 
-__all__ = ["FILTER_INITS", "TAIL_FRACTION", "RunResult", "ScenarioResult",
-           "SensitivityPoint", "run_scenario", "run_signal"]
+__all__ = [
+    "FILTER_INITS",
+    "TAIL_FRACTION",
+    "RunResult",
+    "ScenarioResult",
+    "SensitivityPoint",
+    "run_scenario",
+    "run_signal",
+]
 
 #: Fraction of the run that forms the "tail" of every tail metric (the last 20 %).
 TAIL_FRACTION = 0.2
@@ -77,8 +84,13 @@ class RunResult:
         raise ScenarioError(f"unknown metric {name!r} (known: {', '.join(self.known())})")
 
     def known(self) -> list[str]:
-        return [*Metrics.__dataclass_fields__, *self.extra, "lyapunov_ok",
-                "lyapunov_max_increase", "lyapunov_slack"]
+        return [
+            *Metrics.__dataclass_fields__,
+            *self.extra,
+            "lyapunov_ok",
+            "lyapunov_max_increase",
+            "lyapunov_slack",
+        ]
 
     def signal(self, name: str) -> tuple[np.ndarray, np.ndarray] | None:
         """``(t, |signal(t)|)`` of a signal derived from the run (see :func:`run_signal`)."""
@@ -268,7 +280,7 @@ def _extra(traj: Any, m: Metrics) -> dict[str, Any]:
         out[f"max_abs_{name}_tail"] = _tail_max(*sig) if sig and sig[1].size else None
     e = np.asarray(traj.e, dtype=float)
     for i in range(1, e.shape[1] if e.ndim == 2 else 0):
-        mi = metrics(dataclasses.replace(traj, e=e[:, i:i + 1]), tail_fraction=TAIL_FRACTION)
+        mi = metrics(dataclasses.replace(traj, e=e[:, i : i + 1]), tail_fraction=TAIL_FRACTION)
         for key in ("rms_e1", "rms_e1_tail", "max_abs_e1", "max_abs_e1_tail"):
             out[key.replace("e1", f"e{i + 1}")] = getattr(mi, key)
     for name in ("x", "u", "phat", "e", "y"):
@@ -283,8 +295,9 @@ def _extra(traj: Any, m: Metrics) -> dict[str, Any]:
         out["max_abs_x_tail"] = out["e1_tail_sign_changes"] = None
     p, ph = np.asarray(m.true_p), np.asarray(m.final_phat)
     if ph.size and ph.size == p.size:
-        out["max_rel_parameter_error"] = float(np.max(np.abs(ph - p) / np.maximum(np.abs(p),
-                                                                                   1e-300)))
+        out["max_rel_parameter_error"] = float(
+            np.max(np.abs(ph - p) / np.maximum(np.abs(p), 1e-300))
+        )
     else:
         out["max_rel_parameter_error"] = None
     out["final_phat"], out["true_p"] = m.final_phat, m.true_p
@@ -319,8 +332,9 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
             backend=sim.backend,
         )
     except SimulationError as exc:  # a setting the simulator refuses: the file's fault
-        raise ScenarioError(f"simulation ({spec.label!r}): {exc}",
-                            source=_where(scenario)) from None
+        raise ScenarioError(
+            f"simulation ({spec.label!r}): {exc}", source=_where(scenario)
+        ) from None
     m = metrics(traj, tail_fraction=TAIL_FRACTION)
     return RunResult(
         spec=spec,
@@ -342,8 +356,12 @@ def _scaled(P0: Any, scale: float) -> Any:
     return scale * float(P0)
 
 
-def _sweep(scenario: Scenario, runs: dict[str, RunResult], analysis: Any,
-           report: Callable[[RunResult], None]) -> list[SensitivityPoint]:
+def _sweep(
+    scenario: Scenario,
+    runs: dict[str, RunResult],
+    analysis: Any,
+    report: Callable[[RunResult], None],
+) -> list[SensitivityPoint]:
     sens = scenario.sensitivity
     if sens is None:
         return []
@@ -355,16 +373,16 @@ def _sweep(scenario: Scenario, runs: dict[str, RunResult], analysis: Any,
             opts = dict(base.options, Gamma=gamma)
             if "P0" in METHODS[base.method]:  # methods without P1(0) (augmented_error, ...)
                 opts["P0"] = _scaled(base.options.get("P0"), scale)
-            spec = dataclasses.replace(base, options=opts,
-                                       label=f"{base.label} Gamma={gamma:g} P0x{scale:g}")
+            spec = dataclasses.replace(
+                base, options=opts, label=f"{base.label} Gamma={gamma:g} P0x{scale:g}"
+            )
             run = simulate_design(scenario, spec, analysis)
             report(run)
             swapped = dict(runs)
             # the claims select runs by label: the sweep run stands in under the base label
             swapped[base.label] = dataclasses.replace(run, spec=base)
             verdicts = {c.id: evaluate_claim(c, swapped).verdict for c in claims}
-            out.append(SensitivityPoint(Gamma=gamma, P0_scale=scale, run=run,
-                                        verdicts=verdicts))
+            out.append(SensitivityPoint(Gamma=gamma, P0_scale=scale, run=run, verdicts=verdicts))
     return out
 
 

@@ -110,8 +110,9 @@ class Fields:
         v = self.raw(key, default, required=required)
         if v is MISSING or v is default:
             return v
-        return self.check_number(v, key, positive=positive, nonnegative=nonnegative,
-                                 integer=integer, default=default)
+        return self.check_number(
+            v, key, positive=positive, nonnegative=nonnegative, integer=integer, default=default
+        )
 
     def check_number(
         self,

@@ -51,8 +51,9 @@ class ReferenceSpec:
 
         f = self.fields
         if self.kind == "expression":
-            return ref.expression(parse_expression(f["expression"], {"t": ref.TIME},
-                                                   field="reference.expression"))
+            return ref.expression(
+                parse_expression(f["expression"], {"t": ref.TIME}, field="reference.expression")
+            )
         if self.kind == "sum_of_sinusoids":
             return ref.sum_of_sinusoids(f["components"], offset=f.get("offset", 0))
         if self.kind == "polynomial":
@@ -97,14 +98,22 @@ def _parse_one_reference(f: Fields) -> ReferenceSpec | None:
             out[key] = f.numbers(key)
         elif key == "components":
             comps = f.raw(key)
-            ok = isinstance(comps, list) and comps and all(
-                isinstance(c, list) and len(c) in (2, 3)
-                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in c)
-                for c in comps
+            ok = (
+                isinstance(comps, list)
+                and comps
+                and all(
+                    isinstance(c, list)
+                    and len(c) in (2, 3)
+                    and all(isinstance(v, int | float) and not isinstance(v, bool) for v in c)
+                    for c in comps
+                )
             )
             if not ok:
-                f.fail("must be a list of [amplitude, frequency] or [amplitude, frequency, "
-                       f"phase] lists; got {comps!r}", key=key)
+                f.fail(
+                    "must be a list of [amplitude, frequency] or [amplitude, frequency, "
+                    f"phase] lists; got {comps!r}",
+                    key=key,
+                )
             out[key] = [[float(v) for v in c] for c in comps] if ok else None
         else:
             out[key] = f.number(key)
@@ -157,27 +166,58 @@ class SimulationSpec:
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of ``SimOptions`` (those that are set)."""
-        keys = ("rtol", "atol", "max_step", "Ts", "u_min", "u_max", "state_bound",
-                "guard_min", "max_steps", "engine")
+        keys = (
+            "rtol",
+            "atol",
+            "max_step",
+            "Ts",
+            "u_min",
+            "u_max",
+            "state_bound",
+            "guard_min",
+            "max_steps",
+            "engine",
+        )
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: (list(v) if isinstance(v, tuple) else v)
-                for k, v in self.__dict__.items()}
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 
 def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> SimulationSpec | None:
     """``[simulation]``; ``x0`` defaults to zeros and must have one value per state."""
-    keys = ("t_final", "n_points", "rtol", "atol", "max_step", "Ts", "u_min", "u_max",
-            "state_bound", "guard_min", "max_steps", "x0", "backend", "engine")
+    keys = (
+        "t_final",
+        "n_points",
+        "rtol",
+        "atol",
+        "max_step",
+        "Ts",
+        "u_min",
+        "u_max",
+        "state_bound",
+        "guard_min",
+        "max_steps",
+        "x0",
+        "backend",
+        "engine",
+    )
     f.allow(keys)
     n0 = len(problems)
     kw: dict[str, Any] = {"t_final": f.number("t_final", required=True, positive=True)}
-    for key, how in (("n_points", "int"), ("rtol", "pos"), ("atol", "pos"), ("max_step", "pos"),
-                     ("Ts", "nonneg"), ("state_bound", "pos"), ("guard_min", "nonneg"),
-                     ("max_steps", "int")):
-        v = f.number(key, positive=how in ("pos", "int"), nonnegative=how == "nonneg",
-                     integer=how == "int")
+    for key, how in (
+        ("n_points", "int"),
+        ("rtol", "pos"),
+        ("atol", "pos"),
+        ("max_step", "pos"),
+        ("Ts", "nonneg"),
+        ("state_bound", "pos"),
+        ("guard_min", "nonneg"),
+        ("max_steps", "int"),
+    ):
+        v = f.number(
+            key, positive=how in ("pos", "int"), nonnegative=how == "nonneg", integer=how == "int"
+        )
         if v is not MISSING:
             kw[key] = v
     if kw.get("n_points", 2) < 2:
@@ -190,8 +230,11 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
     x0 = f.numbers("x0")
     if x0 is not MISSING and x0 is not None:
         if n is not None and len(x0) != n:
-            f.fail(f"must have {n} entries (one per state: "
-                   f"{', '.join(map(str, plant.states))}); got {len(x0)}", key="x0")
+            f.fail(
+                f"must have {n} entries (one per state: "
+                f"{', '.join(map(str, plant.states))}); got {len(x0)}",
+                key="x0",
+            )
         kw["x0"] = tuple(x0)
     elif n is not None:
         kw["x0"] = (0.0,) * n
@@ -252,12 +295,20 @@ class SensitivitySpec:
         def ends(v: tuple[float, ...]) -> tuple[float, ...]:
             return v if len(v) <= 2 else (v[0], v[-1])
 
-        return SensitivitySpec(design=self.design, Gamma=ends(self.Gamma),
-                               P0_scale=ends(self.P0_scale)[:1], claims=self.claims)
+        return SensitivitySpec(
+            design=self.design,
+            Gamma=ends(self.Gamma),
+            P0_scale=ends(self.P0_scale)[:1],
+            claims=self.claims,
+        )
 
     def to_dict(self) -> dict[str, Any]:
-        return {"design": self.design, "Gamma": list(self.Gamma),
-                "P0_scale": list(self.P0_scale), "claims": list(self.claims)}
+        return {
+            "design": self.design,
+            "Gamma": list(self.Gamma),
+            "P0_scale": list(self.P0_scale),
+            "claims": list(self.claims),
+        }
 
 
 def parse_sensitivity(f: Fields, designs: list[DesignSpec], claims: list[Any]) -> Any:
@@ -270,8 +321,7 @@ def parse_sensitivity(f: Fields, designs: list[DesignSpec], claims: list[Any]) -
     elif runs and not all(d.adaptive for d in runs):
         f.fail(f"design {design!r} is not adaptive (method = 'mrac' is needed)", key="design")
     elif len(runs) > 1:
-        f.fail(f"design {design!r} expands to {len(runs)} runs; sweep a single run",
-               key="design")
+        f.fail(f"design {design!r} expands to {len(runs)} runs; sweep a single run", key="design")
     gamma = f.numbers("Gamma", None)
     scales = f.numbers("P0_scale", [1.0])
     for key, vals in (("Gamma", gamma), ("P0_scale", scales)):
@@ -282,12 +332,17 @@ def parse_sensitivity(f: Fields, designs: list[DesignSpec], claims: list[Any]) -
     if wanted is MISSING:
         wanted = [c.id for c in claims if c.kind != "manual" and design in c.groups]
     elif not isinstance(wanted, list) or any(w not in ids for w in wanted):
-        f.fail(f"must be a list of claim ids (known: {', '.join(ids)}); got {wanted!r}",
-               key="claims")
+        f.fail(
+            f"must be a list of claim ids (known: {', '.join(ids)}); got {wanted!r}", key="claims"
+        )
     if len(f.problems) > n0:
         return None
     if gamma is None:
-        gamma = [float(runs[0].options["Gamma"])] if not isinstance(
-            runs[0].options["Gamma"], list) else [1.0]
-    return SensitivitySpec(design=design, Gamma=tuple(gamma), P0_scale=tuple(scales),
-                           claims=tuple(wanted))
+        gamma = (
+            [float(runs[0].options["Gamma"])]
+            if not isinstance(runs[0].options["Gamma"], list)
+            else [1.0]
+        )
+    return SensitivitySpec(
+        design=design, Gamma=tuple(gamma), P0_scale=tuple(scales), claims=tuple(wanted)
+    )

@@ -456,14 +456,17 @@ def _largest_watched(design: Design, names: dict[str, Any], X_last: np.ndarray) 
     return text + ")"
 
 
-def _reason(status: Status, t_stop: float, aux: np.ndarray, options: SimOptions,
-            where: str = "") -> str:
+def _reason(
+    status: Status, t_stop: float, aux: np.ndarray, options: SimOptions, where: str = ""
+) -> str:
     h, value, previous, t_old = (float(v) for v in aux[:4])
     if status == Status.OK:
         return ""
     if status == Status.STATE_BOUND:
-        return (f"state norm {value:.3g} exceeded bound {options.state_bound:g} at "
-                f"t = {t_stop:.9g}{where}")
+        return (
+            f"state norm {value:.3g} exceeded bound {options.state_bound:g} at "
+            f"t = {t_stop:.9g}{where}"
+        )
     if status == Status.SINGULAR:
         if abs(value) < options.guard_min:
             return (
@@ -585,9 +588,13 @@ def _trajectory(
         V=V if k.has_lyapunov else None,
         guard=G,
         status=status,
-        reason=_reason(status, t_stop, aux, options,
-                       _largest_watched(design, names, X_last)
-                       if status == Status.STATE_BOUND else ""),
+        reason=_reason(
+            status,
+            t_stop,
+            aux,
+            options,
+            _largest_watched(design, names, X_last) if status == Status.STATE_BOUND else "",
+        ),
         t_stop=t_stop,
         state_names=names["states"],
         input_names=names["inputs"],
@@ -905,8 +912,7 @@ def simulate_batch(
     infos = np.zeros((N, 4), dtype=np.int64)
     t_stops = np.zeros(N)
     with np.errstate(all="ignore"):
-        batch = (k.integrate_batch if options.engine == "generic"
-                 else k.integrate_batch_specialized)
+        batch = k.integrate_batch if options.engine == "generic" else k.integrate_batch_specialized
         batch(
             0.0,
             setup.t_final,

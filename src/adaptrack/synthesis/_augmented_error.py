@@ -203,8 +203,7 @@ def augmented_error(
     s = [namer(f"s_{i}") for i in range(1, n + 1)]
     g_syms = [[namer(f"Gamma_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
     p_syms = [
-        [namer(f"P_{i}_{j}") if j >= i else None for j in range(1, n + 1)]
-        for i in range(1, n + 1)
+        [namer(f"P_{i}_{j}") if j >= i else None for j in range(1, n + 1)] for i in range(1, n + 1)
     ]
     Sig, W, Eta, S = Matrix(sig), Matrix(w), Matrix(eta), Matrix(s)
     G = Matrix(g_syms)

@@ -165,8 +165,10 @@ def _linear_complement(lin: Linearization, z2: tuple[sp.Expr, ...]) -> tuple[Mat
     variables = [*model.states, *model.inputs, *model.parameter_symbols, *lin.estimates]
     rng = np.random.default_rng(_FIT_SEED)
     nb = len(basis)
-    pts = [dict(zip(variables, rng.uniform(-1.5, 1.5, len(variables)), strict=True))
-           for _ in range(3 * nb + 6)]
+    pts = [
+        dict(zip(variables, rng.uniform(-1.5, 1.5, len(variables)), strict=True))
+        for _ in range(3 * nb + 6)
+    ]
     B = np.array([[float(b.xreplace(pt)) for b in basis] for pt in pts])
     rows = []
     for i in range(len(z2)):
@@ -306,8 +308,11 @@ def input_output(
     if Gamma is None:
         problems.append("option 'Gamma' is required: the adaptation gain, q x q SPD or a scalar")
     if alg == "B":
-        for name, value in (("P0", P0), ("a0", a0), ("zero_dynamics_feedback",
-                                                     zero_dynamics_feedback)):
+        for name, value in (
+            ("P0", P0),
+            ("a0", a0),
+            ("zero_dynamics_feedback", zero_dynamics_feedback),
+        ):
             if value is not None:
                 problems.append(
                     f"option '{name}' is not used by algorithm 'B' (P2 is fixed by "
@@ -382,8 +387,16 @@ def input_output(
     )
     if alg == "B":
         return algorithm_b(
-            lin, law, namer, Gamma=Gm, Q2=Q2m, phat0=ph0, phat0_defaulted=phat0 is None,
-            description=head, method=_METHOD, extra_options={"zero_dynamics": zd_record},
+            lin,
+            law,
+            namer,
+            Gamma=Gm,
+            Q2=Q2m,
+            phat0=ph0,
+            phat0_defaulted=phat0 is None,
+            description=head,
+            method=_METHOD,
+            extra_options={"zero_dynamics": zd_record},
         )
     e, Yx, Yp, A1s = law.error, lin.Y_x, lin.Y_p, law.A1_symbolic
     A1num = law.A1
@@ -401,8 +414,7 @@ def input_output(
         kz_syms = [namer(f"kz_{j}") for j in range(1, nz + 1)]
         zd = [namer(f"z2d_{j}") for j in range(1, nz + 1)]
         ez = Z2 - Matrix(zd)
-        control = Matrix([control[0] + sum(k * w for k, w in zip(kz_syms, ez, strict=True))
-                          / beta])
+        control = Matrix([control[0] + sum(k * w for k, w in zip(kz_syms, ez, strict=True)) / beta])
         Yd = Matrix(law.reference_symbols[:r])
         extra_states, extra_rhs = zd, list(A21 * Yd + A22 * Matrix(zd))
         e = Matrix([*e, *ez])
@@ -419,8 +431,10 @@ def input_output(
         eig = np.linalg.eigvals(Ac)
         if not np.all(eig.real < 0):
             raise OptionsError(
-                [f"the closed-loop matrix Ac with zero_dynamics_feedback = {kz.tolist()} is not "
-                 f"Hurwitz (eigenvalues {', '.join(f'{z:.4g}' for z in eig)})"],
+                [
+                    f"the closed-loop matrix Ac with zero_dynamics_feedback = {kz.tolist()} is not "
+                    f"Hurwitz (eigenvalues {', '.join(f'{z:.4g}' for z in eig)})"
+                ],
                 method=_METHOD,
             )
         A1num = Ac
@@ -488,11 +502,14 @@ def input_output(
         A1=A1num,
         options=options,
         description=(
-            head
-            + " Algorithm A: phat' = Gamma^{-1} Z_x^T Pinv e, "
+            head + " Algorithm A: phat' = Gamma^{-1} Z_x^T Pinv e, "
             "V' = -e^T Pinv (a0 I + (I + D)(I + D)^T) Pinv e."
-            + (" u = S_hat^{-1} (v - alpha_hat) (5.5.4); the run stops (SINGULAR) where "
-               "det S_hat reaches guard_min." if m > 1 else "")
+            + (
+                " u = S_hat^{-1} (v - alpha_hat) (5.5.4); the run stops (SINGULAR) where "
+                "det S_hat reaches guard_min."
+                if m > 1
+                else ""
+            )
             + note
             + (" phat0 defaulted to the true values." if phat0 is None else "")
         ),

@@ -68,7 +68,9 @@ def check_matching(lin: Linearization, method: str) -> None:
     Yx, Yp = lin.Y_x, lin.Y_p
     variables = [*model.states, *lin.estimates]
     upper = [
-        (i, j) for i in range(r - 1) for j in range(q)
+        (i, j)
+        for i in range(r - 1)
+        for j in range(q)
         if not is_generically_zero(Yp[i, j], variables)
     ]
     if upper:
@@ -111,8 +113,7 @@ def algorithm_b(
     gi_syms = [[namer(f"Gammainv_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
     Gi = Matrix(gi_syms)
     p_syms = [
-        [namer(f"P2_{i}_{j}") if j >= i else None for j in range(1, r + 1)]
-        for i in range(1, r + 1)
+        [namer(f"P2_{i}_{j}") if j >= i else None for j in range(1, r + 1)] for i in range(1, r + 1)
     ]
     P2 = _symmetric(p_syms)
     Gi_num = np.linalg.inv(Gamma)
@@ -161,12 +162,10 @@ def algorithm_b(
             **(extra_options or {}),
         },
         description=(
-            description
-            + " Algorithm B (Theorem 5.3.2): k_j(x) = a2_j + (D P2)_(r,j), "
+            description + " Algorithm B (Theorem 5.3.2): k_j(x) = a2_j + (D P2)_(r,j), "
             "phat' = Gamma^{-1} Z_x^T P2 e, e' = A2 e + Z_x ptilde, V' = -e^T Q2 e. "
             "P2 depends on A2 and Q2: re-solve it when they change."
             + gamma_note
             + (" phat0 defaulted to the true values." if phat0_defaulted else "")
         ),
     )
-

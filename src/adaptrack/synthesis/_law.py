@@ -66,8 +66,10 @@ def parameter_energy(ptilde: Matrix, Gi: Matrix, Gamma: np.ndarray) -> tuple[sp.
         adj = Gi.adjugate(method="berkowitz")
         return (ptilde.T * adj * ptilde)[0] / Gi.det(method="berkowitz"), ""
     term = (ptilde.T * Matrix(np.asarray(Gamma, dtype=float).tolist()) * ptilde)[0]
-    return term, (f" V uses the numeric Gamma of the options (q = {q} > "
-                  f"{SYMBOLIC_GAMMA_MAX_Q}): a batch over Gamma^{{-1}} must rebuild it.")
+    return term, (
+        f" V uses the numeric Gamma of the options (q = {q} > "
+        f"{SYMBOLIC_GAMMA_MAX_Q}): a batch over Gamma^{{-1}} must rebuild it."
+    )
 
 
 def exact_number(value: float) -> sp.Rational:

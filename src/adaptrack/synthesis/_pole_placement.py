@@ -244,8 +244,7 @@ def pole_placement(
     gi_syms = [[namer(f"Gammainv_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
     Gi = Matrix(gi_syms)
     p_syms = [
-        [namer(f"P2_{i}_{j}") if j >= i else None for j in range(1, n + 1)]
-        for i in range(1, n + 1)
+        [namer(f"P2_{i}_{j}") if j >= i else None for j in range(1, n + 1)] for i in range(1, n + 1)
     ]
     P2 = _symmetric(p_syms)
     Gamma_num = opt["Gamma"]

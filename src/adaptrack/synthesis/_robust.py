@@ -147,14 +147,16 @@ def _vector(
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        problems.append(f"{name} must be a number, {q} numbers or a table by parameter; "
-                        f"got {value!r}")
+        problems.append(
+            f"{name} must be a number, {q} numbers or a table by parameter; got {value!r}"
+        )
         return None
     if arr.ndim == 0:
         arr = np.full(q, float(arr))
     if arr.shape != (q,):
-        problems.append(f"{name} must have {q} entries (one per parameter {params}); "
-                        f"got shape {arr.shape}")
+        problems.append(
+            f"{name} must have {q} entries (one per parameter {params}); got shape {arr.shape}"
+        )
         return None
     if np.any(np.isnan(arr)):
         problems.append(f"{name} must not contain NaN; got {arr.tolist()}")
@@ -182,24 +184,30 @@ def _projection(value: Any, params: list[str], problems: list[str]) -> dict | No
         if bad or not {"center", "radius"} <= keys:
             problems.extend(bad or ["projection (ball) needs both center and radius"])
             return None
-        center = _finite("projection.center",
-                         _vector("projection.center", value["center"], params, problems),
-                         problems)
+        center = _finite(
+            "projection.center",
+            _vector("projection.center", value["center"], params, problems),
+            problems,
+        )
         radius = _positive("projection.radius", value["radius"], problems)
-        eps = _positive("projection.epsilon", value.get("epsilon", _DEFAULT_LAYER * (
-            radius or 1.0)), problems)
+        eps = _positive(
+            "projection.epsilon", value.get("epsilon", _DEFAULT_LAYER * (radius or 1.0)), problems
+        )
         if center is None or radius is None or eps is None:
             return None
         return {"kind": "ball", "center": center, "radius": radius, "epsilon": eps}
     bad = check_unknown("projection (box)", keys, _BOX_KEYS)
     if bad or not keys & {"lower", "upper"}:
-        problems.extend(bad or ["projection needs lower and/or upper (box) or center and "
-                                "radius (ball)"])
+        problems.extend(
+            bad or ["projection needs lower and/or upper (box) or center and radius (ball)"]
+        )
         return None
-    lower = _vector("projection.lower", value.get("lower", -math.inf), params, problems,
-                    fill=-math.inf)
-    upper = _vector("projection.upper", value.get("upper", math.inf), params, problems,
-                    fill=math.inf)
+    lower = _vector(
+        "projection.lower", value.get("lower", -math.inf), params, problems, fill=-math.inf
+    )
+    upper = _vector(
+        "projection.upper", value.get("upper", math.inf), params, problems, fill=math.inf
+    )
     if lower is None or upper is None:
         return None
     if np.any(lower == math.inf) or np.any(upper == -math.inf):
@@ -209,8 +217,9 @@ def _projection(value: Any, params: list[str], problems: list[str]) -> dict | No
         problems.append("projection bounds are all infinite; give at least one finite bound")
         return None
     if np.any(lower >= upper):
-        problems.append(f"projection needs lower < upper; got lower {lower.tolist()}, "
-                        f"upper {upper.tolist()}")
+        problems.append(
+            f"projection needs lower < upper; got lower {lower.tolist()}, upper {upper.tolist()}"
+        )
         return None
     both = np.isfinite(lower) & np.isfinite(upper)
     with np.errstate(invalid="ignore"):
@@ -249,8 +258,9 @@ def _sigma(value: Any, params: list[str], problems: list[str]) -> dict | None:
             problems.extend(bad)
             return None
         if "center" in value:
-            center = _finite("sigma.center", _vector("sigma.center", value["center"], params,
-                                                     problems), problems)
+            center = _finite(
+                "sigma.center", _vector("sigma.center", value["center"], params, problems), problems
+            )
             if center is None:
                 return None
         value = value["sigma"]
@@ -267,8 +277,9 @@ def _dead_zone(value: Any, problems: list[str]) -> dict | None:
     if isinstance(value, Mapping):
         bad = check_unknown("dead_zone", value, ("e0",))
         if bad or "e0" not in value:
-            problems.extend(bad or ["dead_zone table needs e0 (the error size below which "
-                                    "adaptation stops)"])
+            problems.extend(
+                bad or ["dead_zone table needs e0 (the error size below which adaptation stops)"]
+            )
             return None
         value = value["e0"]
     e0 = _positive("dead_zone", value, problems)
@@ -340,8 +351,7 @@ def _project(rate: Matrix, phat: Matrix, W: Matrix, proj: dict) -> Matrix:
         Wg = W * g
         coef = c * sp.Max(0, (g.T * rate)[0]) / (g.T * Wg)[0]
         # f > 0 keeps g != 0 where the term is evaluated (g = 0 at the center, inside)
-        return Matrix([rate[i] - sp.Piecewise((coef * Wg[i], f > 0), (0, True))
-                       for i in range(q)])
+        return Matrix([rate[i] - sp.Piecewise((coef * Wg[i], f > 0), (0, True)) for i in range(q)])
     out = list(rate)
     for i in range(q):
         terms = sp.Integer(0)
@@ -369,8 +379,11 @@ def _directions(mods: dict, q: int, sig: np.ndarray | None) -> tuple[set[int], b
         if proj["kind"] == "ball":
             everything = True
         else:
-            cols |= {i for i in range(q) if math.isfinite(proj["lower"][i])
-                     or math.isfinite(proj["upper"][i])}
+            cols |= {
+                i
+                for i in range(q)
+                if math.isfinite(proj["lower"][i]) or math.isfinite(proj["upper"][i])
+            }
     if sig is not None:
         cols |= {i for i in range(q) if sig[i] > 0}
     if "dead_zone" in mods:
@@ -378,8 +391,9 @@ def _directions(mods: dict, q: int, sig: np.ndarray | None) -> tuple[set[int], b
     return cols, everything
 
 
-def _lyapunov_record(design: Design, mods: dict, J: Matrix, W_num: np.ndarray,
-                     sig: dict | None) -> dict[str, Any]:
+def _lyapunov_record(
+    design: Design, mods: dict, J: Matrix, W_num: np.ndarray, sig: dict | None
+) -> dict[str, Any]:
     lo, hi = design.estimate_slice
     q = hi - lo
     p_true = np.array(design.plant.true_values, dtype=float)
@@ -393,17 +407,25 @@ def _lyapunov_record(design: Design, mods: dict, J: Matrix, W_num: np.ndarray,
             inside = float(np.linalg.norm(p_true - proj["center"])) <= proj["radius"]
         if not inside:
             guaranteed = False
-            reasons.append("the plant's true p lies outside the projection set, so the "
-                           "convexity argument does not apply")
+            reasons.append(
+                "the plant's true p lies outside the projection set, so the "
+                "convexity argument does not apply"
+            )
     if design.method not in _ETA_FILTER:
         cols, everything = _directions(
-            {k: v for k, v in mods.items() if k != "dead_zone"}, q,
-            None if sig is None else sig["sigma"])
+            {k: v for k, v in mods.items() if k != "dead_zone"},
+            q,
+            None if sig is None else sig["sigma"],
+        )
         free = sorted({s for e in J for s in e.free_symbols}, key=str)
-        zero_cols = [all(is_generically_zero(J[i, j], free) for i in range(J.rows))
-                     for j in range(q)]
-        needed = range(q) if everything else sorted(
-            {j for i in cols for j in range(q) if W_num[j, i] != 0})
+        zero_cols = [
+            all(is_generically_zero(J[i, j], free) for i in range(J.rows)) for j in range(q)
+        ]
+        needed = (
+            range(q)
+            if everything
+            else sorted({j for i in cols for j in range(q) if W_num[j, i] != 0})
+        )
         bad = [str(design.controller_states[lo + j]) for j in needed if not zero_cols[j]]
         if bad:
             guaranteed = False
@@ -483,15 +505,20 @@ def modify(design: Design, **options: Any) -> Design:
     proj = mods.get("projection")
     if proj is not None:
         if proj["kind"] == "box":
-            outside = bool(np.any(phat0 < proj["lower"] - proj["epsilon"])
-                           or np.any(phat0 > proj["upper"] + proj["epsilon"]))
+            outside = bool(
+                np.any(phat0 < proj["lower"] - proj["epsilon"])
+                or np.any(phat0 > proj["upper"] + proj["epsilon"])
+            )
         else:
             outside = float(np.linalg.norm(phat0 - proj["center"])) > (
-                proj["radius"] + proj["epsilon"])
+                proj["radius"] + proj["epsilon"]
+            )
         if outside:
             raise OptionsError(
                 f"projection: phat0 = {phat0.tolist()} lies outside the set and its boundary "
-                "layer; start the estimates inside (or widen the set)", method=design.method)
+                "layer; start the estimates inside (or widen the set)",
+                method=design.method,
+            )
     sig = mods.get("sigma")
     if sig is not None and sig["center"] is None:
         sig["center"] = phat0.copy()
@@ -517,7 +544,8 @@ def modify(design: Design, **options: Any) -> Design:
         eta_rows = [k for k, s in enumerate(design.controller_states) if pattern.match(str(s))]
         if len(eta_rows) != e.rows:
             raise SynthesisError(
-                f"{design.method}: expected {e.rows} eta filter states, found {len(eta_rows)}")
+                f"{design.method}: expected {e.rows} eta filter states, found {len(eta_rows)}"
+            )
         delta = Matrix(rate - rate0)
         # eta' = A1 eta + Y_p phat' with Y_p = -J: add Y_p Delta for the modified phat'
         corr = -(J * delta)
@@ -537,13 +565,13 @@ def modify(design: Design, **options: Any) -> Design:
 def _sentence(mods: dict, record: dict, metric: str) -> str:
     bits = []
     if "dead_zone" in mods:
-        bits.append(f"dead zone |e| <= {mods['dead_zone']['e0']:g} (factor "
-                    "min(1, max(0, |e|/e0 - 1)))")
+        bits.append(
+            f"dead zone |e| <= {mods['dead_zone']['e0']:g} (factor min(1, max(0, |e|/e0 - 1)))"
+        )
     if "sigma" in mods:
         bits.append(f"sigma-modification (V' <= {record['rate_bound']:.6g} at the true p)")
     if "projection" in mods:
-        bits.append(f"smooth {mods['projection']['kind']} projection in the metric of V "
-                    f"({metric})")
+        bits.append(f"smooth {mods['projection']['kind']} projection in the metric of V ({metric})")
     text = "Robust modifications: " + ", ".join(bits) + "."
     if not record["guaranteed"]:
         text += " The Lyapunov bound is not guaranteed: " + record["reason"] + "."
@@ -587,22 +615,29 @@ def with_modifications(method: Callable[..., Design]) -> Callable[..., Design]:
     name = method.__name__
 
     @functools.wraps(method)
-    def wrapped(plant: Any, *args: Any, projection: Any = None, sigma: Any = None,
-                dead_zone: Any = None, **kwargs: Any) -> Design:
+    def wrapped(
+        plant: Any,
+        *args: Any,
+        projection: Any = None,
+        sigma: Any = None,
+        dead_zone: Any = None,
+        **kwargs: Any,
+    ) -> Design:
         given = {"projection": projection, "sigma": sigma, "dead_zone": dead_zone}
         if all(v is None for v in given.values()):
             return method(plant, *args, **kwargs)
         model = plant.design_model() if hasattr(plant, "design_model") else None
         if model is not None:
-            _, problems = parse_modifications(
-                [str(p) for p in model.parameter_symbols], **given)
+            _, problems = parse_modifications([str(p) for p in model.parameter_symbols], **given)
             raise_problems(problems, name)
         return modify(method(plant, *args, **kwargs), **given)
 
     sig = inspect.signature(method)
     ps = list(sig.parameters.values())
-    extra = [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, default=None)
-             for k in MODIFICATION_OPTIONS]
+    extra = [
+        inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, default=None)
+        for k in MODIFICATION_OPTIONS
+    ]
     at = next((i for i, p in enumerate(ps) if p.kind is p.VAR_KEYWORD), len(ps))
     wrapped.__signature__ = sig.replace(parameters=[*ps[:at], *extra, *ps[at:]])
     doc = method.__doc__ or ""
@@ -610,7 +645,7 @@ def with_modifications(method: Callable[..., Design]) -> Callable[..., Design]:
     block = "".join(indent + line + "\n" if line else "\n" for line in _DOC.splitlines())
     marker = re.search(r"^ *\*\*unknown", doc, re.M)
     if marker:
-        doc = doc[: marker.start()] + block + doc[marker.start():]
+        doc = doc[: marker.start()] + block + doc[marker.start() :]
     else:
         doc = doc + "\n" + block
     wrapped.__doc__ = doc
