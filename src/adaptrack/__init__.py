@@ -16,21 +16,45 @@ from .model import load_model as load_model
 from .model import parse_model as parse_model
 from .scenarios import Comparison as Comparison
 from .scenarios import compare as compare
+from .sim import SimOptions as SimOptions
+from .sim import Status as Status
+from .sim import Trajectory as Trajectory
+from .sim import simulate as simulate
+from .sim import simulate_batch as simulate_batch
+from .synthesis import Design as Design
+from .synthesis import augmented_error as augmented_error
+from .synthesis import exact as exact
+from .synthesis import input_output as input_output
+from .synthesis import mrac as mrac
+from .synthesis import nonadaptive as nonadaptive
+from .synthesis import pole_placement as pole_placement
 
 __all__ = [
     "AdaptrackError",
     "Analysis",
     "AnalysisError",
     "Comparison",
+    "Design",
     "ExpressionError",
     "FastSubsystem",
     "ModelError",
     "ModelFileError",
     "Plant",
     "ProblemsError",
+    "SimOptions",
+    "Status",
+    "Trajectory",
     "analyze",
+    "augmented_error",
     "bundled_names",
     "compare",
+    "exact",
+    "input_output",
     "load_model",
+    "mrac",
+    "nonadaptive",
     "parse_model",
+    "pole_placement",
+    "simulate",
+    "simulate_batch",
 ]
