@@ -53,9 +53,10 @@ def test_ex_6_3_1_brackets_against_6_3_31(ex631):
     assert all(_eq(e, 0) for e in got - expected)
     assert a.linearizability.rank == 4
     assert a.feedback_linearizable is True
-    # det = k^2 p2^2 / J^4 (by hand): the condition is k p2 != 0, i.e. k > 0 for finite I.
+    # det = k^2 p2^2 / J^4 (by hand): the condition is k p2 != 0. k = 100 and J = 1
+    # are known constants, substituted, so only the unknown p2 is left as a condition.
     assert _eq(got.det(), k**2 * p2**2 / J**4)
-    assert {str(c) for c in a.linearizability.singular_set.parameter_factors} == {"k", "p2"}
+    assert {str(c) for c in a.linearizability.singular_set.parameter_factors} == {"p2"}
     assert a.linearizability.singular_set.empty
 
 

@@ -43,7 +43,13 @@ def test_not_involutive_reports_failing_bracket():
     assert lin.singular_set_text() == "x2 = 0"
     assert "not involutive" in lin.reason
     d = a.to_dict()
-    assert d["failing_bracket"] == {"pair": ["g", "ad_f(g)"], "bracket": ["0", "0", "2"]}
+    # G_0 = span{g} is involutive (one field); G_1 = span{g, ad_f g} is the first to fail
+    assert d["failing_bracket"] == {
+        "pair": ["g", "ad_f(g)"],
+        "bracket": ["0", "0", "2"],
+        "distribution": 1,
+    }
+    assert d["failing_distribution"] == 1
 
 
 UNSTABLE_ZD = """
@@ -71,12 +77,17 @@ def test_r_less_than_n_unstable_zero_dynamics():
     assert a.minimum_phase is False
 
 
-def test_critical_zero_dynamics_undetermined():
+def test_critical_zero_dynamics_decided_exactly():
+    """z1 = 0 leaves x3' = -x3^3: the linearization (eigenvalue 0) does not decide,
+    the exact one-dimensional zero dynamics do: V = x3^2 gives V' = -2 x3^4 < 0, so
+    they are asymptotically (Definition 5.2.3: minimum phase) but not exponentially stable."""
     text = UNSTABLE_ZD.replace('x3 = "x3 + x1"', 'x3 = "-x3**3 + x1"')
     a = analyze(_model(text))
     assert abs(a.normal_form.eigenvalues[0]) < EIG_ATOL
-    assert a.minimum_phase is None
+    assert a.minimum_phase is True
+    assert a.normal_form.exponentially_stable is False
     assert "imaginary axis" in a.normal_form.reason
+    assert "not exponentially" in a.normal_form.reason
 
 
 MIMO = """

@@ -144,7 +144,16 @@ def analyze(plant: Plant) -> Analysis:
     seconds["linearizability"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    rd = relative_degree(f, g, model.outputs, x, parameters=tuple(params), constants=consts)
+    rd = relative_degree(
+        f,
+        g,
+        model.outputs,
+        x,
+        parameters=tuple(params),
+        constants=consts,
+        true_values=params,
+        operating_point=model.operating_point,
+    )
     seconds["relative_degree"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -174,7 +183,7 @@ def analyze(plant: Plant) -> Analysis:
         est = estimate_symbols(tuple(params), taken)
         tr = linearizing_transformation(
             rd.lie,
-            rd.degrees,
+            [int(r) for r in rd.degrees if r is not None],
             rd.decoupling_matrix,
             x,
             model.inputs,

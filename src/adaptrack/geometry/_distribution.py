@@ -32,8 +32,30 @@ def distribution_rank(
 ) -> int | None:
     """Rank of ``span{vectors}``: generic over ``variables``, or at ``point``.
 
-    ``fixed`` holds values of symbols that are not varied (constants, or
-    parameters at chosen values). At a point, ``None`` means not finite there.
+    Parameters
+    ----------
+    vectors
+        Spanning fields (n x 1 each).
+    variables
+        Symbols varied in the generic-rank test.
+    point
+        Values of the varied symbols for a rank at one point (None: generic rank).
+    fixed
+        Values of symbols that are not varied (constants, or parameters at
+        chosen values).
+
+    Returns
+    -------
+    int or None
+        The rank; at a point, None means not finite there.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2", real=True)
+    >>> v = [sp.Matrix([1, x1]), sp.Matrix([x2, 1])]
+    >>> distribution_rank(v, (x1, x2)), distribution_rank(v, (x1, x2), point={x1: 1, x2: 1})
+    (2, 1)
     """
     m = _stack(vectors)
     if point is not None:
@@ -43,10 +65,17 @@ def distribution_rank(
 
 @dataclass(frozen=True, kw_only=True)
 class Involutivity:
-    """Result of an involutivity test.
+    """Result of an involutivity test (2.3.12).
 
-    ``involutive`` is True/False; when False, ``failing_pair`` names the two
-    fields (by label) whose ``bracket`` leaves the distribution.
+    Attributes
+    ----------
+    involutive
+        True when every bracket of the spanning fields lies in their span.
+    failing_pair
+        When not involutive, the labels of the first two fields whose bracket
+        leaves the distribution.
+    bracket
+        That bracket.
     """
 
     involutive: bool
@@ -61,6 +90,7 @@ def involutivity(
     *,
     labels: Sequence[str] | None = None,
     fixed: Mapping[sp.Symbol, float] | None = None,
+    known: int = 0,
 ) -> Involutivity:
     """Test (2.3.12): is ``{X_1, ..., X_m}`` involutive?
 
@@ -75,11 +105,28 @@ def involutivity(
         parameter-independent answer, parameters).
     labels
         Names used in the report (default ``X1, X2, ...``).
+    fixed
+        Values of symbols that are not varied (constants).
+    known
+        The first ``known`` fields span an involutive distribution already
+        tested; brackets among them are not recomputed (they lie in that
+        smaller span, hence in this one).
+
+    Returns
+    -------
+    Involutivity
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2, x3 = x = sp.symbols("x1 x2 x3", real=True)
+    >>> involutivity([sp.Matrix([1, 0, 0]), sp.Matrix([0, 1, x1])], x, x).failing_pair
+    ('X1', 'X2')
     """
     labels = list(labels or [f"X{i + 1}" for i in range(len(vectors))])
     base = generic_rank(_stack(vectors), variables, fixed=fixed)
-    for i in range(len(vectors)):
-        for j in range(i + 1, len(vectors)):
+    for j in range(max(known, 1), len(vectors)):
+        for i in range(j):
             br = lie_bracket(vectors[i], vectors[j], x)
             if all(e == 0 for e in br):
                 continue

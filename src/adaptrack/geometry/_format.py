@@ -12,6 +12,7 @@ import sympy as sp
 
 if TYPE_CHECKING:
     from ._analysis import Analysis
+    from ._linearizability import Linearizability
 
 __all__ = ["to_dict", "to_latex", "to_markdown", "to_text"]
 
@@ -27,6 +28,30 @@ def _rd_value(a: Analysis) -> int | list[int | None] | None:
     if a.model.n_outputs == 1:
         return rd.degrees[0]
     return list(rd.degrees)
+
+
+def _failing_bracket(lin: Linearizability) -> dict[str, Any] | None:
+    inv = lin.involutivity
+    if inv is None or inv.involutive or inv.failing_pair is None or inv.bracket is None:
+        return None
+    return {
+        "pair": list(inv.failing_pair),
+        "bracket": [_s(e) for e in inv.bracket],
+        "distribution": lin.failing_distribution,
+    }
+
+
+def _singular_at_point(a: Analysis) -> bool | None:
+    """Whether the operating point lies where ``det S`` vanishes (None: unknown)."""
+    rd, m = a.relative_degree, a.model
+    if rd.defined_at_operating_point is None:
+        return None
+    if rd.defined_at_operating_point:
+        return False
+    if rd.singular_set is None:
+        return None
+    point = dict(zip(m.states, m.operating_point, strict=True))
+    return rd.singular_set.contains({**m.constant_values, **dict(m.parameters), **point})
 
 
 def to_dict(a: Analysis) -> dict[str, Any]:
@@ -59,13 +84,27 @@ def to_dict(a: Analysis) -> dict[str, Any]:
             lin.singular_set.parameter_conditions() if lin.singular_set else []
         ),
         "linearizability_depends_on_parameters": lin.depends_on_parameters,
+        "linearizability_violated_conditions": list(lin.violated_conditions),
+        "linearizability_distributions": [
+            {
+                "index": c.index,
+                "fields": list(c.labels),
+                "rank": c.rank,
+                "rank_at_true_parameters": c.rank_at_true_parameters,
+                "rank_at_operating_point": c.rank_at_operating_point,
+                "involutive": None if c.involutivity is None else c.involutivity.involutive,
+            }
+            for c in lin.distributions
+        ],
+        "failing_distribution": lin.failing_distribution,
         "involutive": None if inv is None else inv.involutive,
-        "failing_bracket": None
-        if inv is None or inv.involutive
-        else {"pair": list(inv.failing_pair), "bracket": [_s(e) for e in inv.bracket]},
+        "failing_bracket": _failing_bracket(lin),
         "relative_degree": _rd_value(a) if rd.defined or any(rd.degrees) else None,
-        "relative_degree_defined": rd.defined,
-        "relative_degree_reason": rd.reason,
+        "relative_degree_defined": rd.defined and rd.defined_at_operating_point is not False,
+        "relative_degree_defined_generically": rd.defined,
+        "relative_degree_reason": rd.reason or rd.operating_point_reason,
+        "decoupling_singular_at_operating_point": _singular_at_point(a),
+        "decoupling_violated_conditions": list(rd.violated_conditions),
         "strong_relative_degree": rd.strong,
         "decoupling_matrix": (
             None
@@ -98,6 +137,8 @@ def to_dict(a: Analysis) -> dict[str, Any]:
         "zero_dynamics_eigenvalues": []
         if nf is None
         else [[float(v.real), float(v.imag)] for v in nf.eigenvalues],
+        "zero_dynamics_reason": "" if nf is None else nf.zero_dynamics_reason,
+        "zero_dynamics_exponentially_stable": None if nf is None else nf.exponentially_stable,
         "minimum_phase": a.minimum_phase,
         "minimum_phase_reason": "" if nf is None else nf.reason,
         "operating_point": list(m.operating_point),
@@ -169,7 +210,12 @@ def _lines(a: Analysis) -> list[tuple[str, str]]:
             + (
                 ""
                 if d["relative_degree_defined"]
-                else f" — not defined: {d['relative_degree_reason']}"
+                else (
+                    " — not defined at the operating point"
+                    if d["relative_degree_defined_generically"]
+                    else " — not defined"
+                )
+                + f": {d['relative_degree_reason']}"
             ),
         ),
         ("  strong (nonzero everywhere)", _verdict(d["strong_relative_degree"])),
@@ -194,7 +240,11 @@ def _lines(a: Analysis) -> list[tuple[str, str]]:
             (
                 "zero dynamics",
                 "; ".join(d["zero_dynamics"])
-                or ("none (r = n)" if not nf["z2"] else "see eigenvalues"),
+                or (
+                    "none (r = n)"
+                    if nf["z2_source"] == "none"
+                    else f"not written ({d['zero_dynamics_reason']})"
+                ),
             )
         )
         if d["zero_dynamics_eigenvalues"]:

@@ -55,9 +55,18 @@ class NormalForm:
     eigenvalues
         Eigenvalues of the linearized zero dynamics at x0, true parameters.
     minimum_phase
-        True (exponentially stable zero dynamics or none), False, None (undetermined).
+        Definition 5.2.3: True when the zero dynamics are asymptotically stable
+        (or there are none), False when they are not, None when undecided (the
+        reason then names what could not be decided).
     reason
         Explanation for None/False or for missing pieces.
+    exponentially_stable
+        True when the linearized zero dynamics are Hurwitz (or there are no
+        zero dynamics), False when they are not (an eigenvalue with
+        non-negative real part), None when no linearization was available.
+    zero_dynamics_reason
+        Why ``zero_dynamics`` is empty although there are zero dynamics
+        (sum r_i < n), '' otherwise.
     """
 
     z1: tuple[sp.Expr, ...]
@@ -70,6 +79,8 @@ class NormalForm:
     eigenvalues: tuple[complex, ...]
     minimum_phase: bool | None
     reason: str
+    exponentially_stable: bool | None = None
+    zero_dynamics_reason: str = ""
 
 
 def normal_form(
@@ -110,6 +121,7 @@ def normal_form(
             eigenvalues=(),
             minimum_phase=True,
             reason="relative degree equals n: no zero dynamics",
+            exponentially_stable=True,
         )
 
     gcols = [sp.ImmutableMatrix(g[:, j]) for j in range(m)]
@@ -137,15 +149,27 @@ def normal_form(
     if map_rank < n:
         notes.append(f"the map (z1, z2) has rank {map_rank} < {n}: not a coordinate change")
 
-    S = rd.decoupling_matrix
-    alpha = sp.ImmutableMatrix([chain[r] for chain, r in zip(rd.lie, rd.degrees, strict=True)])
-    u_star = -(S.inv() if m > 1 else sp.ImmutableMatrix([[1 / S[0, 0]]])) * alpha
-    f_star = sp.ImmutableMatrix(f) + sp.ImmutableMatrix(g) * u_star
-
-    zd_states, zd = _zero_dynamics_expressions(z1, z2, x, f, point, true, notes)
-    eig, verdict, why = _linearized(z1, f_star, x, point, true)
-    if why:
-        notes.append(why)
+    zd_notes: list[str] = []
+    zd_states, zd = _zero_dynamics_expressions(z1, z2, x, f, point, true, zd_notes)
+    notes.extend(zd_notes)
+    zd_reason = "" if zd else ("; ".join(notes) or "zero dynamics not written symbolically")
+    eig: tuple[complex, ...] = ()
+    if rd.defined_at_operating_point is False:
+        verdict = exp_stable = None
+        notes.append(
+            f"the relative degree is not defined at the operating point "
+            f"({rd.operating_point_reason}): the output-zeroing input and the zero dynamics "
+            "are not defined there, so minimum phase is undetermined"
+            + ("; the zero dynamics given hold where S(x) is nonsingular" if zd else "")
+        )
+    else:
+        eig, verdict, why = _linearized(z1, f, g, rd, x, point, true)
+        # exponential stability is exactly a Hurwitz linearization (C^1 dynamics)
+        exp_stable = verdict if verdict is not None else (False if eig else None)
+        if verdict is None and eig:
+            verdict, why = _exact_verdict(zd_states, zd, point, true, why)
+        if why:
+            notes.append(why)
     return NormalForm(
         z1=z1,
         z2=z2,
@@ -157,6 +181,8 @@ def normal_form(
         eigenvalues=eig,
         minimum_phase=verdict,
         reason="; ".join(notes),
+        exponentially_stable=exp_stable,
+        zero_dynamics_reason=zd_reason,
     )
 
 
@@ -187,6 +213,10 @@ def _zero_dynamics_expressions(z1, z2, x, f, point, true, notes):
         return (), ()
     others = [xi for xi in x if xi not in z2]
     if len(others) != len(z1):
+        notes.append(
+            f"zero dynamics not written symbolically ({len(z2)} complementary coordinates "
+            f"for {len(x) - len(z1)} zero-dynamics states)"
+        )
         return (), ()
     if sum(sp.count_ops(e) for e in z1) > _SOLVE_MAX_OPS:
         notes.append("zero dynamics not written symbolically (z1 too large to solve)")
@@ -219,14 +249,31 @@ def _closest(sols, z2, others, point, true):
     return best
 
 
-def _linearized(z1, f_star, x, point, true):
-    values = {**true, **point}
+def _values_at(exprs, values) -> np.ndarray | None:
+    """Complex values of ``exprs`` at ``values``; None when one is not finite."""
     try:
-        z1_0 = [complex(sp.sympify(e).subs(values).evalf()) for e in z1]
-        f0 = [complex(e.subs(values).evalf()) for e in f_star]
-    except (TypeError, ValueError, ZeroDivisionError):
+        out = np.array([complex(sp.sympify(e).subs(values).evalf()) for e in exprs], dtype=complex)
+    except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+        return None
+    return out if np.all(np.isfinite(out)) else None
+
+
+def _linearized(z1, f, g, rd, x, point, true):
+    """Eigenvalues of ``d f*/dx (x0)`` on ``ker dz1(x0)`` and what they decide."""
+    S = rd.decoupling_matrix
+    m = S.shape[0]
+    alpha = sp.ImmutableMatrix([chain[r] for chain, r in zip(rd.lie, rd.degrees, strict=True)])
+    try:
+        u_star = -(S.inv() if m > 1 else sp.ImmutableMatrix([[1 / S[0, 0]]])) * alpha
+    except (ValueError, ZeroDivisionError):  # SymPy's zero test found det S = 0
+        return (), None, "the output-zeroing input -S^-1 alpha could not be formed symbolically"
+    f_star = sp.ImmutableMatrix(f) + sp.ImmutableMatrix(g) * u_star
+    values = {**true, **point}
+    z1_0 = _values_at(z1, values)
+    f0 = _values_at(f_star, values)
+    if z1_0 is None or f0 is None:
         return (), None, "zero dynamics not finite at the operating point"
-    if any(abs(v) > 1e-9 for v in z1_0) or any(abs(v) > 1e-9 for v in f0):
+    if np.any(np.abs(z1_0) > 1e-9) or np.any(np.abs(f0) > 1e-9):
         return (
             (),
             None,
@@ -236,13 +283,13 @@ def _linearized(z1, f_star, x, point, true):
             ),
         )
     X = sp.ImmutableMatrix(list(x))
-    try:
-        J = np.array(f_star.jacobian(X).subs(values).evalf(), dtype=complex).real
-        dz1 = np.array(
-            sp.ImmutableMatrix(list(z1)).jacobian(X).subs(values).evalf(), dtype=complex
-        ).real
-    except (TypeError, ValueError, ZeroDivisionError):
+    J = _values_at(f_star.jacobian(X), values)
+    dz1 = _values_at(sp.ImmutableMatrix(list(z1)).jacobian(X), values)
+    if J is None or dz1 is None:
         return (), None, "zero dynamics Jacobian not finite at the operating point"
+    n = len(x)
+    J = J.real.reshape(n, n)
+    dz1 = dz1.real.reshape(len(z1), n)
     _, s, vt = np.linalg.svd(dz1)
     rank = int(np.sum(s > 1e-12 * max(1.0, s.max(initial=0.0))))
     N = vt[rank:].T
@@ -254,3 +301,83 @@ def _linearized(z1, f_star, x, point, true):
     if re > _EIG_TOL:
         return eig, False, "zero dynamics unstable (an eigenvalue has positive real part)"
     return eig, None, "eigenvalue on the imaginary axis: the linearization does not decide"
+
+
+def _exact_verdict(states, rhs, point, true, why):
+    """Asymptotic stability of the exact zero dynamics when the linearization is critical.
+
+    Decided when the zero dynamics are (a) linear: an eigenvalue on the
+    imaginary axis means not asymptotically stable; (b) one-dimensional: the
+    first non-vanishing derivative ``c e^k`` of ``z' = F(z0 + e)`` decides
+    (asymptotically stable iff k is odd and c < 0; ``F = 0`` is not);
+    (c) polynomial with ``V = |z - z0|^2`` deciding: ``V'`` negative definite
+    by a sum of negative even terms (asymptotically stable), or ``V' = 0``
+    (V conserved: not asymptotically stable).
+    """
+    if not rhs:
+        return None, why + ", and the zero dynamics could not be written symbolically"
+    z = list(states)
+    e = sp.symbols(f"e1:{len(z) + 1}", real=True)
+    shift = {zi: float(point[zi]) + ei for zi, ei in zip(z, e, strict=True)}
+    try:
+        F = [sp.expand(sp.sympify(r).subs(true).subs(shift)) for r in rhs]
+    except (TypeError, ValueError):
+        return None, why + ", and the zero dynamics could not be evaluated"
+    if all(Fi.is_polynomial(*e) for Fi in F) and all(
+        sp.Poly(Fi, *e).total_degree() <= 1 for Fi in F
+    ):
+        return False, (
+            "the zero dynamics are linear with an eigenvalue on the imaginary axis: "
+            "not asymptotically stable"
+        )
+    if len(e) == 1:
+        return _one_dimensional(F[0], e[0], why)
+    if all(Fi.is_polynomial(*e) for Fi in F):
+        vdot = sp.expand(2 * sum(ei * Fi for ei, Fi in zip(e, F, strict=True)))
+        if vdot == 0:
+            return False, (
+                "V = |z - z0|^2 is conserved by the zero dynamics: not asymptotically stable"
+            )
+        if _negative_definite(sp.Poly(vdot, *e)):
+            return True, (
+                "eigenvalue on the imaginary axis, but V = |z - z0|^2 has V' < 0 for "
+                "z != z0: asymptotically (not exponentially) stable"
+            )
+    return None, (why + "; the zero dynamics are not linear and V = |z - z0|^2 does not decide")
+
+
+_MAX_ORDER = 12
+
+
+def _one_dimensional(F, e, why):
+    if F == 0:
+        return False, "the zero dynamics are z' = 0: not asymptotically stable"
+    d = F
+    for k in range(1, _MAX_ORDER + 1):
+        d = sp.diff(d, e)
+        try:
+            c = complex(d.subs(e, 0).evalf(30))
+        except (TypeError, ValueError):
+            break
+        if abs(c) > 1e-12:
+            sign = "<" if c.real < 0 else ">"
+            text = f"z' = c e^{k} + O(e^{k + 1}) with c {sign} 0 (e = z - z0)"
+            if k % 2 == 1 and c.real < 0:
+                return True, (
+                    f"eigenvalue on the imaginary axis, but {text}: asymptotically "
+                    "(not exponentially) stable"
+                )
+            return False, f"{text}: not asymptotically stable"
+    return None, why + f"; the first {_MAX_ORDER} derivatives of the zero dynamics vanish at x0"
+
+
+def _negative_definite(poly: sp.Poly) -> bool:
+    """Sufficient: every term is -c e^(even), and each e_i has a pure term -c e_i^(2k)."""
+    pure = set()
+    for monom, coeff in poly.terms():
+        if not coeff < 0 or any(k % 2 for k in monom):
+            return False
+        used = [i for i, k in enumerate(monom) if k]
+        if len(used) == 1:
+            pure.add(used[0])
+    return len(pure) == len(poly.gens)

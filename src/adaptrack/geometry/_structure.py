@@ -56,7 +56,7 @@ def pure_feedback(
         if is_generically_zero(e, variables, fixed=constants):
             problems.append(f"{label} vanishes identically")
             return
-        s = singular_set(e, x)
+        s = singular_set(e, x, constants=constants)
         if not s.empty:
             where.append(f"{label} = 0 where {s.describe()}")
 
