@@ -110,6 +110,7 @@ def normal_form(
 
     if R == n:
         full = sp.ImmutableMatrix(list(z1)).jacobian(X)
+        undefined = rd.defined_at_operating_point is False
         return NormalForm(
             z1=z1,
             z2=(),
@@ -119,9 +120,14 @@ def normal_form(
             zero_dynamics_states=(),
             zero_dynamics=(),
             eigenvalues=(),
-            minimum_phase=True,
-            reason="relative degree equals n: no zero dynamics",
-            exponentially_stable=True,
+            minimum_phase=None if undefined else True,
+            reason=(
+                "relative degree equals n generically, but it is not defined at the "
+                f"operating point ({rd.operating_point_reason}): minimum phase is undetermined"
+                if undefined
+                else "relative degree equals n: no zero dynamics"
+            ),
+            exponentially_stable=None if undefined else True,
         )
 
     gcols = [sp.ImmutableMatrix(g[:, j]) for j in range(m)]

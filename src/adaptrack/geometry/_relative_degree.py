@@ -69,8 +69,12 @@ class RelativeDegree:
 
     @property
     def strong(self) -> bool | None:
-        """Definition 5.2.1: ``det S`` (or ``L_g L_f^(r-1) h``) non-zero for all x."""
-        if not self.defined:
+        """Definition 5.2.1: ``det S`` (or ``L_g L_f^(r-1) h``) non-zero for all x.
+
+        False also when the true parameter values violate a parameter
+        condition (the condition then fails for every x).
+        """
+        if not self.defined or self.violated_conditions:
             return False
         if self.singular_set is None:
             return None
