@@ -15,6 +15,7 @@ from ._lie import gradient as gradient
 from ._lie import lie_bracket as lie_bracket
 from ._lie import lie_derivative as lie_derivative
 from ._lie import lie_derivatives as lie_derivatives
+from ._linearizability import DistributionCheck as DistributionCheck
 from ._linearizability import Linearizability as Linearizability
 from ._linearizability import feedback_linearizability as feedback_linearizability
 from ._normal_form import NormalForm as NormalForm
@@ -34,6 +35,7 @@ from ._transform import linearizing_transformation as linearizing_transformation
 
 __all__ = [
     "Analysis",
+    "DistributionCheck",
     "Involutivity",
     "Linearizability",
     "LinearizingTransformation",

@@ -63,38 +63,51 @@ class Analysis:
     # ------------------------------------------------------------- conveniences
     @property
     def feedback_linearizable(self) -> bool | None:
+        """Theorem 2.3.4 (or its multi-input form): True, False or None (undecided)."""
         return self.linearizability.linearizable
 
     @property
     def minimum_phase(self) -> bool | None:
+        """Definition 5.2.3 verdict (None without a normal form)."""
         return self.normal_form.minimum_phase if self.normal_form else None
 
     @property
     def zero_dynamics(self) -> tuple[sp.Expr, ...]:
+        """``z2' = Psi(0, z2)`` when written symbolically, else ()."""
         return self.normal_form.zero_dynamics if self.normal_form else ()
 
     def to_dict(self) -> dict:
-        """The JSON contract (see ``docs/analysis-json.md``)."""
+        """The JSON contract (see the JSON section of ``docs/analysis.md``)."""
         from ._format import to_dict
 
         return to_dict(self)
 
     def to_json(self, indent: int = 2) -> str:
+        """:meth:`to_dict` as JSON text.
+
+        Parameters
+        ----------
+        indent
+            Indentation passed to :func:`json.dumps`.
+        """
         import json
 
         return json.dumps(self.to_dict(), indent=indent)
 
     def to_text(self) -> str:
+        """A plain-text table of the results."""
         from ._format import to_text
 
         return to_text(self)
 
     def to_markdown(self) -> str:
+        """A Markdown table of the results."""
         from ._format import to_markdown
 
         return to_markdown(self)
 
     def to_latex(self) -> str:
+        """The equations, ``yhat`` and the verdicts in LaTeX."""
         from ._format import to_latex
 
         return to_latex(self)
@@ -118,6 +131,11 @@ def analyze(plant: Plant) -> Analysis:
     Returns
     -------
     Analysis
+
+    Raises
+    ------
+    TypeError
+        When ``plant`` is not a :class:`~adaptrack.model.Plant`.
 
     Examples
     --------

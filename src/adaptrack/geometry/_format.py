@@ -1,7 +1,7 @@
 """Text, Markdown, LaTeX and JSON views of an :class:`Analysis`.
 
 The JSON dictionary is a stable contract for scripts; its keys are documented
-in ``docs/analysis-json.md``. Expressions appear as SymPy strings.
+in ``docs/analysis.md``. Expressions appear as SymPy strings.
 """
 
 from __future__ import annotations

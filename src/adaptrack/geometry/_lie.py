@@ -24,13 +24,48 @@ def _col(v: sp.MatrixBase | Sequence[sp.Expr]) -> sp.ImmutableMatrix:
 
 
 def gradient(h: sp.Expr, x: Sequence[sp.Symbol]) -> sp.ImmutableMatrix:
-    """Row vector ``dh = (dh/dx_1, ..., dh/dx_n)`` (2.3.8)."""
+    """Row vector ``dh = (dh/dx_1, ..., dh/dx_n)`` (2.3.8).
+
+    Parameters
+    ----------
+    h
+        A scalar function of the states.
+    x
+        The state coordinates, in order.
+
+    Returns
+    -------
+    sympy.ImmutableMatrix
+        1 x n.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> gradient(x1 * sp.sin(x2), (x1, x2))
+    Matrix([[sin(x2), x1*cos(x2)]])
+    """
     return sp.ImmutableMatrix([[sp.diff(h, xi) for xi in x]])
 
 
 def dual_product(h: sp.Expr, f: sp.MatrixBase, x: Sequence[sp.Symbol]) -> sp.Expr:
     """``<dh, f> = sum_i (dh/dx_i) f_i`` (2.3.9); equal to ``L_f h``.
 
+    Parameters
+    ----------
+    h
+        A scalar function of the states.
+    f
+        A vector field (n x 1).
+    x
+        The state coordinates, in order.
+
+    Returns
+    -------
+    sympy.Expr
+
+    Examples
+    --------
     >>> import sympy as sp
     >>> x1, x2 = sp.symbols("x1 x2")
     >>> dual_product(x1**2, sp.Matrix([x2, 0]), (x1, x2))
@@ -50,6 +85,28 @@ def lie_derivative(
     ``L_f h = <dh, f>``, ``L_f^k h = L_f (L_f^(k-1) h)``, ``L_f^0 h = h``. A vector
     ``h`` (column matrix) is differentiated entry by entry. Mixed derivatives
     are compositions: ``L_g L_f^k h = lie_derivative(lie_derivative(h, f, x, k), g, x)``.
+
+    Parameters
+    ----------
+    h
+        A scalar function, or a column matrix of functions.
+    f
+        The vector field (n x 1).
+    x
+        The state coordinates, in order.
+    k
+        How many times to differentiate (``k >= 0``).
+
+    Returns
+    -------
+    sympy.Expr or sympy.ImmutableMatrix
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> lie_derivative(x1, sp.Matrix([x2, -x1]), (x1, x2), 2)
+    -x1
     """
     if k < 0:
         raise ValueError(f"k must be >= 0; got {k}")
@@ -62,7 +119,31 @@ def lie_derivative(
 
 
 def lie_derivatives(h: sp.Expr, f: sp.MatrixBase, x: Sequence[sp.Symbol], k: int) -> list[sp.Expr]:
-    """``[h, L_f h, ..., L_f^k h]`` computed incrementally (each from the last)."""
+    """``[h, L_f h, ..., L_f^k h]`` computed incrementally (each from the last).
+
+    Parameters
+    ----------
+    h
+        A scalar function of the states.
+    f
+        The vector field (n x 1).
+    x
+        The state coordinates, in order.
+    k
+        The highest order.
+
+    Returns
+    -------
+    list of sympy.Expr
+        ``k + 1`` entries.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> lie_derivatives(x1, sp.Matrix([x2, -x1]), (x1, x2), 2)
+    [x1, x2, -x1]
+    """
     out = [sp.sympify(h)]
     for _ in range(k):
         out.append(dual_product(out[-1], f, x))
@@ -72,6 +153,20 @@ def lie_derivatives(h: sp.Expr, f: sp.MatrixBase, x: Sequence[sp.Symbol], k: int
 def lie_bracket(f: sp.MatrixBase, g: sp.MatrixBase, x: Sequence[sp.Symbol]) -> sp.ImmutableMatrix:
     """``[f, g] = (dg/dx) f - (df/dx) g`` (2.3.6).
 
+    Parameters
+    ----------
+    f, g
+        Vector fields (n x 1).
+    x
+        The state coordinates, in order.
+
+    Returns
+    -------
+    sympy.ImmutableMatrix
+        n x 1.
+
+    Examples
+    --------
     >>> import sympy as sp
     >>> x1, x2 = sp.symbols("x1 x2")
     >>> lie_bracket(sp.Matrix([sp.sin(x2), -x1**2]), sp.Matrix([0, 1]), (x1, x2)).T
@@ -85,7 +180,29 @@ def lie_bracket(f: sp.MatrixBase, g: sp.MatrixBase, x: Sequence[sp.Symbol]) -> s
 def ad(
     f: sp.MatrixBase, g: sp.MatrixBase, x: Sequence[sp.Symbol], k: int = 1
 ) -> sp.ImmutableMatrix:
-    """``ad_f^k g``: ``ad_f^0 g = g``, ``ad_f^k g = [f, ad_f^(k-1) g]`` (2.3.7)."""
+    """``ad_f^k g``: ``ad_f^0 g = g``, ``ad_f^k g = [f, ad_f^(k-1) g]`` (2.3.7).
+
+    Parameters
+    ----------
+    f, g
+        Vector fields (n x 1).
+    x
+        The state coordinates, in order.
+    k
+        The order (``k >= 0``).
+
+    Returns
+    -------
+    sympy.ImmutableMatrix
+        n x 1.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> ad(sp.Matrix([x2, 0]), sp.Matrix([0, 1]), (x1, x2), 1).T
+    Matrix([[-1, 0]])
+    """
     if k < 0:
         raise ValueError(f"k must be >= 0; got {k}")
     out = _col(g)

@@ -255,7 +255,13 @@ def feedback_linearizability(
     if inv is None and tested:
         inv = tested[-1].involutivity
 
-    def result(verdict, reason, sing=None, depends=False, violated=()):
+    def result(
+        verdict: bool | None,
+        reason: str,
+        sing: SingularSet | None = None,
+        depends: bool = False,
+        violated: Sequence[str] = (),
+    ) -> Linearizability:
         return Linearizability(
             linearizable=verdict,
             fields=tuple(fields),
@@ -295,6 +301,7 @@ def feedback_linearizability(
     )
     drop = next((c for c in checks[:-1] if c.constant_rank_near_operating_point is False), None)
     true_drop = next((c for c in checks if c.rank_at_true_parameters < c.rank), None)
+    verdict: bool | None
     if not_involutive:
         verdict, reason = False, not_involutive
     elif true_drop is not None:

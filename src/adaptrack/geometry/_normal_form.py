@@ -94,7 +94,48 @@ def normal_form(
     operating_point: Sequence[float],
     complementary: Sequence[sp.Expr] | None = None,
 ) -> NormalForm:
-    """Build the normal form of a plant whose relative degree ``rd`` is defined."""
+    """Build the normal form (5.2.4)-(5.2.8) of a plant whose relative degree ``rd`` is defined.
+
+    Parameters
+    ----------
+    f, g
+        Drift (n x 1) and input matrix (n x m).
+    x
+        State coordinates.
+    rd
+        The result of :func:`relative_degree` (its Lie derivatives are reused).
+    parameters
+        Unknown parameters with their true values.
+    constants
+        Known constants with values.
+    operating_point
+        The nominal state x0 (Definition 5.2.2 needs ``f(x0) = 0, h(x0) = 0``).
+    complementary
+        Complementary coordinates z2 with ``(dz2) g = 0`` (5.2.5); None to
+        choose them among the state coordinates.
+
+    Returns
+    -------
+    NormalForm
+
+    Raises
+    ------
+    ValueError
+        When ``rd`` is not defined.
+
+    Examples
+    --------
+    Example 5.6.1's structure: ``x1' = x2, x2' = x1 x3 + u, x3' = x1 - 4 x3``.
+
+    >>> import sympy as sp
+    >>> from adaptrack.geometry import relative_degree
+    >>> x1, x2, x3 = x = sp.symbols("x1 x2 x3", real=True)
+    >>> f, g = sp.Matrix([x2, x1 * x3, x1 - 4 * x3]), sp.Matrix([0, 1, 0])
+    >>> rd = relative_degree(f, g, [x1], x, parameters=(), constants={}, operating_point=(0, 0, 0))
+    >>> nf = normal_form(f, g, x, rd, parameters={}, constants={}, operating_point=(0, 0, 0))
+    >>> nf.zero_dynamics, nf.eigenvalues, nf.minimum_phase
+    ((-4*x3,), ((-4+0j),), True)
+    """
     x = tuple(x)
     n, m = len(x), g.shape[1]
     if not rd.defined:

@@ -110,8 +110,30 @@ def generic_rank(
 ) -> int:
     """Generic rank of ``matrix`` over ``variables`` (max rank at random points).
 
-    ``fixed`` gives values for symbols that are not varied (e.g. constants, or
-    the parameters at their true values).
+    Parameters
+    ----------
+    matrix
+        A symbolic matrix in ``variables`` and the ``fixed`` symbols.
+    variables
+        Symbols given random values.
+    fixed
+        Values for symbols that are not varied (e.g. constants, or the
+        parameters at their true values).
+    trials
+        Number of random points (the rank is the maximum over them).
+    seed
+        Seed of the point generator (the answer is repeatable).
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> generic_rank(sp.Matrix([[x1, x2], [x1**2, x1 * x2]]), (x1, x2))
+    1
     """
     fixed = dict(fixed or {})
     free = [v for v in variables if v not in fixed]
@@ -129,7 +151,26 @@ def generic_rank(
 
 
 def rank_at(matrix: sp.MatrixBase, point: Mapping[sp.Symbol, object]) -> int | None:
-    """Rank at one given point (``None`` if the matrix is not finite there)."""
+    """Rank at one given point (``None`` if the matrix is not finite there).
+
+    Parameters
+    ----------
+    matrix
+        A symbolic matrix.
+    point
+        Values for every symbol of ``matrix``.
+
+    Returns
+    -------
+    int or None
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1 = sp.Symbol("x1")
+    >>> rank_at(sp.Matrix([[x1, 1], [0, x1]]), {x1: 0}), rank_at(sp.Matrix([[1 / x1]]), {x1: 0})
+    (1, None)
+    """
     try:
         return NumericMatrix(matrix, list(point)).rank(point)
     except (ArithmeticError, ValueError, ZeroDivisionError):
@@ -144,7 +185,32 @@ def is_generically_zero(
     trials: int = _TRIALS,
     seed: int = 1,
 ) -> bool:
-    """True when ``expr`` vanishes identically (structurally, or at all random points)."""
+    """True when ``expr`` vanishes identically (structurally, or at all random points).
+
+    Parameters
+    ----------
+    expr
+        A scalar expression.
+    variables
+        Symbols given random values.
+    fixed
+        Values for symbols that are not varied.
+    trials
+        Number of random points.
+    seed
+        Seed of the point generator.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x = sp.Symbol("x")
+    >>> is_generically_zero(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1, (x,))
+    True
+    """
     expr = sp.sympify(expr)
     if expr == 0:
         return True

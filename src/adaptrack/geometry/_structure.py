@@ -29,7 +29,17 @@ __all__ = ["StructureCheck", "extended_matching", "pure_feedback"]
 
 @dataclass(frozen=True, kw_only=True)
 class StructureCheck:
-    """A structural property: whether it holds, why not, and where it degenerates."""
+    """A structural property: whether it holds, why not, and where it degenerates.
+
+    Attributes
+    ----------
+    holds
+        Whether the property holds (generically in x and the parameters).
+    reason
+        Why not ('' when it holds).
+    singular_sets
+        Where a non-vanishing requirement fails (``"df1/dx2 = 0 where cos(x2) = 0"``).
+    """
 
     holds: bool
     reason: str = ""
@@ -45,7 +55,33 @@ def pure_feedback(
     parameters: Sequence[sp.Symbol],
     constants: Mapping[sp.Symbol, float],
 ) -> StructureCheck:
-    """Check the pure-feedback form (3.2.1)-(3.2.3) and Assumption 3.2.2."""
+    """Check the pure-feedback form (3.2.1)-(3.2.3) and Assumption 3.2.2.
+
+    Parameters
+    ----------
+    f, g
+        Drift (n x 1) and input matrix (n x m).
+    h
+        The outputs (one for the pure-feedback form).
+    x
+        State coordinates.
+    parameters
+        Unknown parameters (varied in the generic tests).
+    constants
+        Known constants with values.
+
+    Returns
+    -------
+    StructureCheck
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = x = sp.symbols("x1 x2", real=True)
+    >>> pure_feedback(sp.Matrix([sp.sin(x2), 0]), sp.Matrix([0, 1]), [x1], x,
+    ...               parameters=(), constants={}).singular_sets
+    ('df1/dx2 = 0 where cos(x2) = 0',)
+    """
     x = tuple(x)
     n, m = len(x), g.shape[1]
     variables = [*x, *parameters]
@@ -110,7 +146,38 @@ def extended_matching(
     parameters: Sequence[sp.Symbol],
     constants: Mapping[sp.Symbol, float],
 ) -> StructureCheck:
-    """Check Assumption 4.2.1 (one input) or 4.2.2 (several inputs)."""
+    """Check Assumption 4.2.1 (one input) or 4.2.2 (several inputs).
+
+    Parameters
+    ----------
+    f, g
+        Drift (n x 1) and input matrix (n x m).
+    psi
+        ``df/dp`` (n x q).
+    G
+        ``dg/dp_k`` (n x m each), one per parameter.
+    x
+        State coordinates.
+    parameters
+        The unknown parameters ``p_1, ..., p_q``.
+    constants
+        Known constants with values.
+
+    Returns
+    -------
+    StructureCheck
+
+    Examples
+    --------
+    ``x1' = x2 + p x1^2, x2' = u``: ``psi = (x1^2, 0)`` lies in ``span{g, ad_f g}``.
+
+    >>> import sympy as sp
+    >>> x1, x2, p = sp.symbols("x1 x2 p", real=True)
+    >>> extended_matching(sp.Matrix([x2 + p * x1**2, 0]), sp.Matrix([0, 1]),
+    ...                   sp.Matrix([x1**2, 0]), [sp.zeros(2, 1)], (x1, x2),
+    ...                   parameters=(p,), constants={}).holds
+    True
+    """
     x = tuple(x)
     m = g.shape[1]
     p = tuple(parameters)

@@ -22,7 +22,15 @@ __all__ = ["LinearizingTransformation", "estimate_symbols", "linearizing_transfo
 
 
 def estimate_symbols(parameters: Sequence[sp.Symbol], taken: set[str]) -> tuple[sp.Symbol, ...]:
-    """``phat`` symbols named ``<p>_hat`` (displayed as hats), avoiding clashes."""
+    """``phat`` symbols named ``<p>_hat`` (displayed as hats), avoiding clashes.
+
+    Parameters
+    ----------
+    parameters
+        The parameter symbols.
+    taken
+        Names already in use; the new names are added to it.
+    """
     out = []
     for p in parameters:
         name = f"{p.name}_hat"
@@ -35,7 +43,21 @@ def estimate_symbols(parameters: Sequence[sp.Symbol], taken: set[str]) -> tuple[
 
 @dataclass(frozen=True, kw_only=True)
 class LinearizingTransformation:
-    """``yhat(x, phat)`` with its Jacobians, ``alpha_hat``, ``beta_hat`` and regressors."""
+    """``yhat(x, phat)`` with its Jacobians, ``alpha_hat``, ``beta_hat`` and regressors.
+
+    Attributes
+    ----------
+    parameters, estimates
+        ``p`` and the ``phat`` symbols that replace them.
+    yhat
+        ``T(x, phat)`` (3.3.9), R x 1.
+    dyhat_dx, dyhat_dphat
+        Its Jacobians in x and phat.
+    alpha_hat, beta_hat
+        ``L_fhat^(r_i) h_i`` and the estimated decoupling matrix.
+    Y_x, Y_p
+        Regressors of the error model (3.3.13)-(3.3.14).
+    """
 
     parameters: tuple[sp.Symbol, ...]
     estimates: tuple[sp.Symbol, ...]
@@ -63,7 +85,45 @@ def linearizing_transformation(
     psi0: Sequence[sp.MatrixBase],
     estimates: Sequence[sp.Symbol],
 ) -> LinearizingTransformation:
-    """Assemble the transformation from the Lie derivatives of ``relative_degree``."""
+    """Assemble the transformation from the Lie derivatives of ``relative_degree``.
+
+    Parameters
+    ----------
+    lie
+        ``lie[i] = (h_i, L_f h_i, ..., L_f^(r_i) h_i)`` (from :func:`relative_degree`).
+    degrees
+        ``(r_1, ..., r_m)``.
+    S
+        The decoupling matrix in the true parameters.
+    x
+        State coordinates.
+    inputs
+        Input symbols (for ``Y_x``).
+    parameters
+        Unknown parameters ``p``.
+    psi
+        ``df/dp`` (n x q).
+    psi0
+        ``psi0_j`` (n x q), one per input: ``g(p) - g(phat) = psi0 ptilde``.
+    estimates
+        The ``phat`` symbols, one per parameter.
+
+    Returns
+    -------
+    LinearizingTransformation
+
+    Examples
+    --------
+    ``x1' = x2 + p x1, x2' = u, y = x1``: ``yhat = (x1, x2 + phat x1)``.
+
+    >>> import sympy as sp
+    >>> x1, x2, u, p, ph = sp.symbols("x1 x2 u p p_hat", real=True)
+    >>> lie = [(x1, x2 + p * x1, p * (x2 + p * x1))]
+    >>> tr = linearizing_transformation(lie, [2], sp.Matrix([[1]]), (x1, x2), (u,), (p,),
+    ...                                 sp.Matrix([x1, 0]), [sp.zeros(2, 1)], (ph,))
+    >>> list(tr.yhat), list(tr.Y_p)
+    ([x1, p_hat*x1 + x2], [0, -x1])
+    """
     to_hat = dict(zip(parameters, estimates, strict=True))
     X = sp.ImmutableMatrix(list(x))
     P = sp.ImmutableMatrix(list(estimates))
