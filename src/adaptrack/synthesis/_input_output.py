@@ -341,7 +341,7 @@ def input_output(
             "dynamics; use mrac (Algorithm I)"
         )
     nf = lin.analysis.normal_form
-    if lin.analysis.minimum_phase is not True:
+    if nf is None or nf.exponentially_stable is not True:
         eig = ", ".join(f"{complex(z):.4g}" for z in (nf.eigenvalues if nf else ()))
         raise SynthesisError(
             f"{_METHOD}: the zero dynamics of {model.name} are not exponentially stable "
