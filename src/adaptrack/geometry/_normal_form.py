@@ -269,9 +269,19 @@ def _zero_dynamics_expressions(z1, z2, x, f, point, true, notes):
         notes.append("zero dynamics not written symbolically (z1 too large to solve)")
         return (), ()
     try:
-        sols = sp.solve(list(z1), others, dict=True)
+        # check=False: SymPy's own solution check (checksol) took most of the time
+        # (25 s on a two-equation trigonometric system); candidates are checked
+        # below by substituting them back at random points instead
+        sols = sp.solve(list(z1), others, dict=True, check=False)
     except (NotImplementedError, ValueError, TypeError):
         sols = []
+    variables = [*z2, *(set().union(*(sp.sympify(e).free_symbols for e in z1)) - set(x))]
+    sols = [
+        sol
+        for sol in sols
+        if set(sol) == set(others)
+        and all(is_generically_zero(sp.sympify(e).subs(sol), variables) for e in z1)
+    ]
     if not sols:
         notes.append("z1(x) = 0 could not be solved for the other states")
         return (), ()
