@@ -25,6 +25,7 @@ import sympy as sp
 from ._lie import dual_product
 from ._numeric import generic_rank, is_generically_zero, rank_at
 from ._relative_degree import RelativeDegree
+from ._stability import exact_verdict
 
 __all__ = ["NormalForm", "normal_form"]
 
@@ -214,7 +215,7 @@ def normal_form(
         # exponential stability is exactly a Hurwitz linearization (C^1 dynamics)
         exp_stable = verdict if verdict is not None else (False if eig else None)
         if verdict is None and eig:
-            verdict, why = _exact_verdict(zd_states, zd, point, true, why)
+            verdict, why = exact_verdict(zd_states, zd, point, true, why)
         if why:
             notes.append(why)
     return NormalForm(
@@ -358,83 +359,3 @@ def _linearized(z1, f, g, rd, x, point, true):
     if re > _EIG_TOL:
         return eig, False, "zero dynamics unstable (an eigenvalue has positive real part)"
     return eig, None, "eigenvalue on the imaginary axis: the linearization does not decide"
-
-
-def _exact_verdict(states, rhs, point, true, why):
-    """Asymptotic stability of the exact zero dynamics when the linearization is critical.
-
-    Decided when the zero dynamics are (a) linear: an eigenvalue on the
-    imaginary axis means not asymptotically stable; (b) one-dimensional: the
-    first non-vanishing derivative ``c e^k`` of ``z' = F(z0 + e)`` decides
-    (asymptotically stable iff k is odd and c < 0; ``F = 0`` is not);
-    (c) polynomial with ``V = |z - z0|^2`` deciding: ``V'`` negative definite
-    by a sum of negative even terms (asymptotically stable), or ``V' = 0``
-    (V conserved: not asymptotically stable).
-    """
-    if not rhs:
-        return None, why + ", and the zero dynamics could not be written symbolically"
-    z = list(states)
-    e = sp.symbols(f"e1:{len(z) + 1}", real=True)
-    shift = {zi: float(point[zi]) + ei for zi, ei in zip(z, e, strict=True)}
-    try:
-        F = [sp.expand(sp.sympify(r).subs(true).subs(shift)) for r in rhs]
-    except (TypeError, ValueError):
-        return None, why + ", and the zero dynamics could not be evaluated"
-    if all(Fi.is_polynomial(*e) for Fi in F) and all(
-        sp.Poly(Fi, *e).total_degree() <= 1 for Fi in F
-    ):
-        return False, (
-            "the zero dynamics are linear with an eigenvalue on the imaginary axis: "
-            "not asymptotically stable"
-        )
-    if len(e) == 1:
-        return _one_dimensional(F[0], e[0], why)
-    if all(Fi.is_polynomial(*e) for Fi in F):
-        vdot = sp.expand(2 * sum(ei * Fi for ei, Fi in zip(e, F, strict=True)))
-        if vdot == 0:
-            return False, (
-                "V = |z - z0|^2 is conserved by the zero dynamics: not asymptotically stable"
-            )
-        if _negative_definite(sp.Poly(vdot, *e)):
-            return True, (
-                "eigenvalue on the imaginary axis, but V = |z - z0|^2 has V' < 0 for "
-                "z != z0: asymptotically (not exponentially) stable"
-            )
-    return None, (why + "; the zero dynamics are not linear and V = |z - z0|^2 does not decide")
-
-
-_MAX_ORDER = 12
-
-
-def _one_dimensional(F, e, why):
-    if F == 0:
-        return False, "the zero dynamics are z' = 0: not asymptotically stable"
-    d = F
-    for k in range(1, _MAX_ORDER + 1):
-        d = sp.diff(d, e)
-        try:
-            c = complex(d.subs(e, 0).evalf(30))
-        except (TypeError, ValueError):
-            break
-        if abs(c) > 1e-12:
-            sign = "<" if c.real < 0 else ">"
-            text = f"z' = c e^{k} + O(e^{k + 1}) with c {sign} 0 (e = z - z0)"
-            if k % 2 == 1 and c.real < 0:
-                return True, (
-                    f"eigenvalue on the imaginary axis, but {text}: asymptotically "
-                    "(not exponentially) stable"
-                )
-            return False, f"{text}: not asymptotically stable"
-    return None, why + f"; the first {_MAX_ORDER} derivatives of the zero dynamics vanish at x0"
-
-
-def _negative_definite(poly: sp.Poly) -> bool:
-    """Sufficient: every term is -c e^(even), and each e_i has a pure term -c e_i^(2k)."""
-    pure = set()
-    for monom, coeff in poly.terms():
-        if not coeff < 0 or any(k % 2 for k in monom):
-            return False
-        used = [i for i, k in enumerate(monom) if k]
-        if len(used) == 1:
-            pure.add(used[0])
-    return len(pure) == len(poly.gens)
