@@ -25,6 +25,7 @@ import sympy as sp
 from ._lie import dual_product
 from ._numeric import generic_rank, is_generically_zero, rank_at
 from ._relative_degree import RelativeDegree
+from ._stability import exact_verdict
 
 __all__ = ["NormalForm", "normal_form"]
 
@@ -55,9 +56,18 @@ class NormalForm:
     eigenvalues
         Eigenvalues of the linearized zero dynamics at x0, true parameters.
     minimum_phase
-        True (exponentially stable zero dynamics or none), False, None (undetermined).
+        Definition 5.2.3: True when the zero dynamics are asymptotically stable
+        (or there are none), False when they are not, None when undecided (the
+        reason then names what could not be decided).
     reason
         Explanation for None/False or for missing pieces.
+    exponentially_stable
+        True when the linearized zero dynamics are Hurwitz (or there are no
+        zero dynamics), False when they are not (an eigenvalue with
+        non-negative real part), None when no linearization was available.
+    zero_dynamics_reason
+        Why ``zero_dynamics`` is empty although there are zero dynamics
+        (sum r_i < n), '' otherwise.
     """
 
     z1: tuple[sp.Expr, ...]
@@ -70,6 +80,8 @@ class NormalForm:
     eigenvalues: tuple[complex, ...]
     minimum_phase: bool | None
     reason: str
+    exponentially_stable: bool | None = None
+    zero_dynamics_reason: str = ""
 
 
 def normal_form(
@@ -83,7 +95,48 @@ def normal_form(
     operating_point: Sequence[float],
     complementary: Sequence[sp.Expr] | None = None,
 ) -> NormalForm:
-    """Build the normal form of a plant whose relative degree ``rd`` is defined."""
+    """Build the normal form (5.2.4)-(5.2.8) of a plant whose relative degree ``rd`` is defined.
+
+    Parameters
+    ----------
+    f, g
+        Drift (n x 1) and input matrix (n x m).
+    x
+        State coordinates.
+    rd
+        The result of :func:`relative_degree` (its Lie derivatives are reused).
+    parameters
+        Unknown parameters with their true values.
+    constants
+        Known constants with values.
+    operating_point
+        The nominal state x0 (Definition 5.2.2 needs ``f(x0) = 0, h(x0) = 0``).
+    complementary
+        Complementary coordinates z2 with ``(dz2) g = 0`` (5.2.5); None to
+        choose them among the state coordinates.
+
+    Returns
+    -------
+    NormalForm
+
+    Raises
+    ------
+    ValueError
+        When ``rd`` is not defined.
+
+    Examples
+    --------
+    Example 5.6.1's structure: ``x1' = x2, x2' = x1 x3 + u, x3' = x1 - 4 x3``.
+
+    >>> import sympy as sp
+    >>> from adaptrack.geometry import relative_degree
+    >>> x1, x2, x3 = x = sp.symbols("x1 x2 x3", real=True)
+    >>> f, g = sp.Matrix([x2, x1 * x3, x1 - 4 * x3]), sp.Matrix([0, 1, 0])
+    >>> rd = relative_degree(f, g, [x1], x, parameters=(), constants={}, operating_point=(0, 0, 0))
+    >>> nf = normal_form(f, g, x, rd, parameters={}, constants={}, operating_point=(0, 0, 0))
+    >>> nf.zero_dynamics, nf.eigenvalues, nf.minimum_phase
+    ((-4*x3,), ((-4+0j),), True)
+    """
     x = tuple(x)
     n, m = len(x), g.shape[1]
     if not rd.defined:
@@ -99,6 +152,7 @@ def normal_form(
 
     if R == n:
         full = sp.ImmutableMatrix(list(z1)).jacobian(X)
+        undefined = rd.defined_at_operating_point is False
         return NormalForm(
             z1=z1,
             z2=(),
@@ -108,8 +162,14 @@ def normal_form(
             zero_dynamics_states=(),
             zero_dynamics=(),
             eigenvalues=(),
-            minimum_phase=True,
-            reason="relative degree equals n: no zero dynamics",
+            minimum_phase=None if undefined else True,
+            reason=(
+                "relative degree equals n generically, but it is not defined at the "
+                f"operating point ({rd.operating_point_reason}): minimum phase is undetermined"
+                if undefined
+                else "relative degree equals n: no zero dynamics"
+            ),
+            exponentially_stable=None if undefined else True,
         )
 
     gcols = [sp.ImmutableMatrix(g[:, j]) for j in range(m)]
@@ -137,15 +197,27 @@ def normal_form(
     if map_rank < n:
         notes.append(f"the map (z1, z2) has rank {map_rank} < {n}: not a coordinate change")
 
-    S = rd.decoupling_matrix
-    alpha = sp.ImmutableMatrix([chain[r] for chain, r in zip(rd.lie, rd.degrees, strict=True)])
-    u_star = -(S.inv() if m > 1 else sp.ImmutableMatrix([[1 / S[0, 0]]])) * alpha
-    f_star = sp.ImmutableMatrix(f) + sp.ImmutableMatrix(g) * u_star
-
-    zd_states, zd = _zero_dynamics_expressions(z1, z2, x, f, point, true, notes)
-    eig, verdict, why = _linearized(z1, f_star, x, point, true)
-    if why:
-        notes.append(why)
+    zd_notes: list[str] = []
+    zd_states, zd = _zero_dynamics_expressions(z1, z2, x, f, point, true, zd_notes)
+    notes.extend(zd_notes)
+    zd_reason = "" if zd else ("; ".join(notes) or "zero dynamics not written symbolically")
+    eig: tuple[complex, ...] = ()
+    if rd.defined_at_operating_point is False:
+        verdict = exp_stable = None
+        notes.append(
+            f"the relative degree is not defined at the operating point "
+            f"({rd.operating_point_reason}): the output-zeroing input and the zero dynamics "
+            "are not defined there, so minimum phase is undetermined"
+            + ("; the zero dynamics given hold where S(x) is nonsingular" if zd else "")
+        )
+    else:
+        eig, verdict, why = _linearized(z1, f, g, rd, x, point, true)
+        # exponential stability is exactly a Hurwitz linearization (C^1 dynamics)
+        exp_stable = verdict if verdict is not None else (False if eig else None)
+        if verdict is None and eig:
+            verdict, why = exact_verdict(zd_states, zd, point, true, why)
+        if why:
+            notes.append(why)
     return NormalForm(
         z1=z1,
         z2=z2,
@@ -157,6 +229,8 @@ def normal_form(
         eigenvalues=eig,
         minimum_phase=verdict,
         reason="; ".join(notes),
+        exponentially_stable=exp_stable,
+        zero_dynamics_reason=zd_reason,
     )
 
 
@@ -187,14 +261,28 @@ def _zero_dynamics_expressions(z1, z2, x, f, point, true, notes):
         return (), ()
     others = [xi for xi in x if xi not in z2]
     if len(others) != len(z1):
+        notes.append(
+            f"zero dynamics not written symbolically ({len(z2)} complementary coordinates "
+            f"for {len(x) - len(z1)} zero-dynamics states)"
+        )
         return (), ()
     if sum(sp.count_ops(e) for e in z1) > _SOLVE_MAX_OPS:
         notes.append("zero dynamics not written symbolically (z1 too large to solve)")
         return (), ()
     try:
-        sols = sp.solve(list(z1), others, dict=True)
+        # check=False: SymPy's own solution check (checksol) took most of the time
+        # (25 s on a two-equation trigonometric system); candidates are checked
+        # below by substituting them back at random points instead
+        sols = sp.solve(list(z1), others, dict=True, check=False)
     except (NotImplementedError, ValueError, TypeError):
         sols = []
+    variables = [*z2, *(set().union(*(sp.sympify(e).free_symbols for e in z1)) - set(x))]
+    sols = [
+        sol
+        for sol in sols
+        if set(sol) == set(others)
+        and all(is_generically_zero(sp.sympify(e).subs(sol), variables) for e in z1)
+    ]
     if not sols:
         notes.append("z1(x) = 0 could not be solved for the other states")
         return (), ()
@@ -219,14 +307,31 @@ def _closest(sols, z2, others, point, true):
     return best
 
 
-def _linearized(z1, f_star, x, point, true):
-    values = {**true, **point}
+def _values_at(exprs, values) -> np.ndarray | None:
+    """Complex values of ``exprs`` at ``values``; None when one is not finite."""
     try:
-        z1_0 = [complex(sp.sympify(e).subs(values).evalf()) for e in z1]
-        f0 = [complex(e.subs(values).evalf()) for e in f_star]
-    except (TypeError, ValueError, ZeroDivisionError):
+        out = np.array([complex(sp.sympify(e).subs(values).evalf()) for e in exprs], dtype=complex)
+    except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+        return None
+    return out if np.all(np.isfinite(out)) else None
+
+
+def _linearized(z1, f, g, rd, x, point, true):
+    """Eigenvalues of ``d f*/dx (x0)`` on ``ker dz1(x0)`` and what they decide."""
+    S = rd.decoupling_matrix
+    m = S.shape[0]
+    alpha = sp.ImmutableMatrix([chain[r] for chain, r in zip(rd.lie, rd.degrees, strict=True)])
+    try:
+        u_star = -(S.inv() if m > 1 else sp.ImmutableMatrix([[1 / S[0, 0]]])) * alpha
+    except (ValueError, ZeroDivisionError):  # SymPy's zero test found det S = 0
+        return (), None, "the output-zeroing input -S^-1 alpha could not be formed symbolically"
+    f_star = sp.ImmutableMatrix(f) + sp.ImmutableMatrix(g) * u_star
+    values = {**true, **point}
+    z1_0 = _values_at(z1, values)
+    f0 = _values_at(f_star, values)
+    if z1_0 is None or f0 is None:
         return (), None, "zero dynamics not finite at the operating point"
-    if any(abs(v) > 1e-9 for v in z1_0) or any(abs(v) > 1e-9 for v in f0):
+    if np.any(np.abs(z1_0) > 1e-9) or np.any(np.abs(f0) > 1e-9):
         return (
             (),
             None,
@@ -236,13 +341,13 @@ def _linearized(z1, f_star, x, point, true):
             ),
         )
     X = sp.ImmutableMatrix(list(x))
-    try:
-        J = np.array(f_star.jacobian(X).subs(values).evalf(), dtype=complex).real
-        dz1 = np.array(
-            sp.ImmutableMatrix(list(z1)).jacobian(X).subs(values).evalf(), dtype=complex
-        ).real
-    except (TypeError, ValueError, ZeroDivisionError):
+    J = _values_at(f_star.jacobian(X), values)
+    dz1 = _values_at(sp.ImmutableMatrix(list(z1)).jacobian(X), values)
+    if J is None or dz1 is None:
         return (), None, "zero dynamics Jacobian not finite at the operating point"
+    n = len(x)
+    J = J.real.reshape(n, n)
+    dz1 = dz1.real.reshape(len(z1), n)
     _, s, vt = np.linalg.svd(dz1)
     rank = int(np.sum(s > 1e-12 * max(1.0, s.max(initial=0.0))))
     N = vt[rank:].T
