@@ -134,7 +134,7 @@ phat0 = [0.5]
 [[design]]
 label = "algorithm_b"
 method = "input_output"
-algorithm = "B"
+variant = "B"
 poles = [-2.0, -3.0]
 Gamma = 0.05
 phat0 = [0.5]

@@ -3,7 +3,8 @@
 Independent numbers: the regressors of Ex 5.6.1 are written by hand from (5.6.10)-(5.6.12)
 (zhat1 = (x1, x2 + phat Psi), Psi = x1 (10 + sin x1)), the chain rule runs on the Design's
 expressions with the TRUE plant (synthesis._support.Loop), and V' is compared with its
-closed form -E^T Pinv (a0 I + (I + D)(I + D)^T) Pinv E.
+closed form -E^T Pinv (a0 I + (I + D)(I + D)^T) Pinv E, Pinv = P1^{-1} (the state is P1,
+as in Algorithm I).
 """
 
 from __future__ import annotations
@@ -53,10 +54,10 @@ def _points(design, rng):
     for _ in range(POINTS):
         x = rng.uniform(-1, 1, 3)
         phat = np.array([rng.uniform(0.2, 2)])
-        Pinv = random_spd(rng, N)
+        P1 = random_spd(rng, N)
         z2d = rng.uniform(-0.5, 0.5, design.n_controller_states - 1 - N * N)
         r, rdot = reference_point(ref, rng.uniform(0, 5), design.reference_orders)
-        yield x, phat, Pinv, np.concatenate([phat, Pinv.ravel(), z2d]), z2d, r, rdot
+        yield x, phat, np.linalg.inv(P1), np.concatenate([phat, P1.ravel(), z2d]), z2d, r, rdot
 
 
 def _hand(design, x, phat, z2d, r):
@@ -110,9 +111,7 @@ def test_lyapunov_decreases_as_derived(plant, analysis, which):
         P1 = np.linalg.inv(Pinv)
         P1dot = P1 @ Ac.T + Ac @ P1 + (a0 + 1) * np.eye(N) + D @ D.T  # (5.3.12d)-(5.3.12e)
         assert close(
-            out["cdot"][1 : 1 + N * N].reshape(N, N),
-            -Pinv @ P1dot @ Pinv,
-            scale=np.abs(Pinv @ P1dot @ Pinv).max() + 1,
+            out["cdot"][1 : 1 + N * N].reshape(N, N), P1dot, scale=np.abs(P1dot).max() + 1
         )
         if N == 3:  # reference filter z2d' = A21 Y_d + A22 z2d
             assert close(out["cdot"][-1], r[0] - 4 * z2d[0], scale=1)

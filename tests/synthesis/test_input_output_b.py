@@ -50,7 +50,7 @@ def plant():
 @pytest.fixture(scope="module")
 def design(plant):
     return input_output(
-        plant, analysis=analyze(plant), algorithm="B", gains=GAINS, Gamma=GAMMA, Q2=Q2, phat0=[0.5]
+        plant, analysis=analyze(plant), variant="B", gains=GAINS, Gamma=GAMMA, Q2=Q2, phat0=[0.5]
     )
 
 
@@ -64,7 +64,7 @@ def test_layout_and_p2(design):
     for i, j in ((0, 0), (0, 1), (1, 1)):
         assert vals[f"P2_{i + 1}_{j + 1}"] == pytest.approx(P2[i, j], rel=1e-10)
     assert vals["Gammainv_1_1"] == pytest.approx(1 / GAMMA)
-    assert design.options["algorithm"] == "B"
+    assert design.options["variant"] == "B"
     assert design.options["zero_dynamics"]["states"] == ["x3"]
     assert "x3' = -4*x3" in design.description and "Theorem 5.3.2" in design.description
 
@@ -178,7 +178,7 @@ def test_refuses_without_matching_for_r_dim_error():
         parameters={p: 1.0},
     )
     with pytest.raises(SynthesisError, match=r"extended matching.*Z_p\[2, 1\] = -x1\*\*2"):
-        input_output(nm, algorithm="B", poles=[-1, -2, -3], Gamma=1.0)
+        input_output(nm, variant="B", poles=[-1, -2, -3], Gamma=1.0)
     # Algorithm A accepts it
     assert input_output(nm, poles=[-1, -2, -3], Gamma=1.0, P0=1.0).A1.shape == (3, 3)
 
@@ -194,22 +194,22 @@ def test_refuses_implicit_law():
         parameters={p: 1.0},
     )
     with pytest.raises(SynthesisError, match="implicit in u"):
-        input_output(gp, algorithm="B", poles=[-1, -2], Gamma=1.0)
+        input_output(gp, variant="B", poles=[-1, -2], Gamma=1.0)
 
 
 def test_option_errors(plant):
-    with pytest.raises(OptionsError, match=r"'algorithm' must be 'A'.*got 'C'"):
-        input_output(plant, algorithm="C", poles=[-6, -6], Gamma=1.0, P0=1.0)
-    with pytest.raises(OptionsError, match="'P0' is not used by algorithm 'B'"):
-        input_output(plant, algorithm="B", poles=[-6, -6], Gamma=1.0, P0=1.0)
+    with pytest.raises(OptionsError, match=r"unknown variant 'C' \(allowed: 'A'"):
+        input_output(plant, variant="C", poles=[-6, -6], Gamma=1.0, P0=1.0)
+    with pytest.raises(OptionsError, match="'P0' is not used by variant 'B'"):
+        input_output(plant, variant="B", poles=[-6, -6], Gamma=1.0, P0=1.0)
     with pytest.raises(OptionsError, match="'zero_dynamics_feedback' is not used"):
-        input_output(plant, algorithm="B", poles=[-6, -6], Gamma=1.0, zero_dynamics_feedback=[-8])
-    with pytest.raises(OptionsError, match="'Q2' is used only by algorithm 'B'"):
+        input_output(plant, variant="B", poles=[-6, -6], Gamma=1.0, zero_dynamics_feedback=[-8])
+    with pytest.raises(OptionsError, match="'Q2' is used only by variant 'B'"):
         input_output(plant, poles=[-6, -6], Gamma=1.0, P0=1.0, Q2=1.0)
     with pytest.raises(OptionsError, match="Q2"):
-        input_output(plant, algorithm="B", poles=[-6, -6], Gamma=1.0, Q2=-1.0)
+        input_output(plant, variant="B", poles=[-6, -6], Gamma=1.0, Q2=-1.0)
     with pytest.raises(OptionsError, match="Q2"):
-        input_output(plant, algorithm="B", poles=[-6, -6], Gamma=1.0, Q2=np.eye(3))
+        input_output(plant, variant="B", poles=[-6, -6], Gamma=1.0, Q2=np.eye(3))
 
 
 SCENARIO = """
@@ -229,7 +229,7 @@ x0 = [1.0, 0.0, 0.0]
 [[design]]
 label = "B"
 method = "input_output"
-algorithm = "B"
+variant = "B"
 gains = [-36.0, -12.0]
 Gamma = 0.5
 Q2 = [[2.0, 0.3], [0.3, 1.0]]
@@ -241,8 +241,8 @@ check = { kind = "lyapunov_ok", runs = "all-adaptive" }
 """
 
 
-def test_scenario_passes_algorithm_and_q2(tmp_path, design):
-    # the [[design]] keys algorithm and Q2 reach input_output: same final phat as the API run
+def test_scenario_passes_variant_and_q2(tmp_path, design):
+    # the [[design]] keys variant and Q2 reach input_output: same final phat as the API run
     import json
 
     from adaptrack.cli import main

@@ -87,7 +87,7 @@ def test_layout_and_zero_dynamics_report(design):
 
 def test_error_model_and_lyapunov_pointwise(plant, design):
     # chain rule through the Design with the TRUE plant: e' = A1 e + Z_x ptilde + Z_p ptilde'
-    # (5.5.5); phat' = Gamma^{-1} Z_x^T Pinv e; Pinv' = -Pinv P1' Pinv with (5.5.8d),
+    # (5.5.5); phat' = Gamma^{-1} Z_x^T Pinv e, Pinv = P1^{-1}; the state P1 obeys (5.5.8d),
     # Q_m = (a0 + 1) I + D D^T; V' = -w^T (a0 I + (I + D)(I + D)^T) w, w = Pinv e
     loop = Loop(design)
     ref = Reference.stack([sinusoid(*AMP[0]), sinusoid(*AMP[1])])
@@ -95,9 +95,10 @@ def test_error_model_and_lyapunov_pointwise(plant, design):
     for _ in range(POINTS):
         x = rng.uniform(-0.8, 0.8, 4)
         phat = rng.uniform(-2, 2, 2)
-        Pinv = random_spd(rng, 3)
+        P1 = random_spd(rng, 3)
+        Pinv = np.linalg.inv(P1)
         r, rdot = reference_point(ref, rng.uniform(0, 5), design.reference_orders)
-        out = loop.evaluate(x, np.concatenate([phat, Pinv.ravel()]), r, rdot)
+        out = loop.evaluate(x, np.concatenate([phat, P1.ravel()]), r, rdot)
         zhat, alpha, S, Zx, Zp = hand(x, phat)
         e = zhat - r[[0, 1, 3]]
         assert np.allclose(out["e"], e, rtol=1e-12, atol=1e-12)
@@ -107,10 +108,8 @@ def test_error_model_and_lyapunov_pointwise(plant, design):
         phat_dot = GI @ Zx.T @ Pinv @ e
         assert close(out["cdot"][:2], phat_dot, scale=np.abs(phat_dot).max())
         D = Zp @ GI @ Zx.T
-        P1 = np.linalg.inv(Pinv)
         P1dot = P1 @ A1.T + A1 @ P1 + (A0 + 1) * np.eye(3) + D @ D.T
-        want = -Pinv @ P1dot @ Pinv
-        assert close(out["cdot"][2:].reshape(3, 3), want, scale=np.abs(want).max())
+        assert close(out["cdot"][2:].reshape(3, 3), P1dot, scale=np.abs(P1dot).max())
         ptilde = np.array(plant.true_values) - phat
         terms = [A1 @ e, Zx @ ptilde, -Zp @ phat_dot]
         scale = max(np.abs(t).max() for t in terms)
@@ -173,7 +172,13 @@ def test_run_matches_scipy_and_lyapunov(design):
     # tolerance: both at rtol <= 1e-10 on states of size <= ~5: they agree to ~1e-8;
     # 1e-5 still catches a wrong term of the law or of the regressors
     np.testing.assert_allclose(tr.x, sol.y[:4].T, rtol=1e-5, atol=1e-5)
-    np.testing.assert_allclose(tr.c, sol.y[4:].T, rtol=1e-5, atol=1e-5)
+    # the SciPy loop integrates the earlier formulation, Pinv = P1^{-1} with
+    # Pinv' = -(A1^T Pinv + Pinv A1 + Pinv Q1 Pinv); the Design's state is P1 itself.
+    # The two are the same solution: phat agrees, and P1 = inv(Pinv) along the run
+    # (P1 entries are O(1): the same 1e-5 bound as x).
+    np.testing.assert_allclose(tr.c[:, :2], sol.y[4:6].T, rtol=1e-5, atol=1e-5)
+    P1_old = np.linalg.inv(sol.y[6:].T.reshape(-1, 3, 3))
+    np.testing.assert_allclose(tr.c[:, 2:].reshape(-1, 3, 3), P1_old, rtol=1e-5, atol=1e-5)
     assert np.allclose(tr.guard, 1 - tr.x[:, 0] * tr.x[:, 2], atol=1e-12)
     chk = lyapunov_check(tr)
     assert chk.ok, chk
@@ -263,8 +268,8 @@ def test_diverging_zero_dynamics_stop_on_the_state_bound():
 
 
 def test_mimo_refusals(plant):
-    with pytest.raises(SynthesisError, match="algorithm 'B' is implemented for SISO"):
-        input_output(plant, algorithm="B", gains=GAINS, Gamma=1.0)
+    with pytest.raises(SynthesisError, match="variant 'B' is implemented for SISO"):
+        input_output(plant, variant="B", gains=GAINS, Gamma=1.0)
     with pytest.raises(SynthesisError, match="zero_dynamics_feedback is implemented for SISO"):
         input_output(plant, **OPTS, zero_dynamics_feedback=[-1.0])
     with pytest.raises(OptionsError, match="P0"):

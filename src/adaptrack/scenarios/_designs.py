@@ -1,7 +1,10 @@
 """``[[design]]`` tables: one synthesis method with its options, expanded into runs.
 
-A table whose ``phat0`` (mrac) or ``phat`` (nonadaptive) is a list of vectors
-becomes one run per vector, labelled ``"<label> phat0=<value>"``.
+The methods, their options, which are required and how each is checked come from
+the synthesis registry (``adaptrack.synthesis.method``); nothing here lists methods.
+A table whose estimate option (``phat0`` of an adaptive method, ``phat`` of
+nonadaptive) is a list of vectors becomes one run per vector, labelled
+``"<label> phat0=<value>"``.
 """
 
 from __future__ import annotations
@@ -14,37 +17,8 @@ from typing import Any
 from ..model import Plant
 from ._schema import MISSING, Fields
 
-__all__ = ["METHODS", "SELECTORS", "DesignSpec", "parse_designs"]
+__all__ = ["SELECTORS", "DesignSpec", "parse_designs"]
 
-_GAIN_KEYS = ("poles", "coefficients", "gains")
-#: options of every adaptive design that keep the estimates where the design is valid
-#: (projection, sigma-modification, dead zone: ``adaptrack.synthesis`` validates them)
-_ROBUST_KEYS = ("projection", "sigma", "dead_zone")
-#: keys passed to synthesis as written (TOML numbers, lists, tables); synthesis
-#: validates them and its one-line OptionsError names the key
-_PASS_THROUGH = (*_ROBUST_KEYS, "zero_dynamics_feedback", "algorithm", "filter_init")
-#: method -> option keys a ``[[design]]`` table may give (besides label and method)
-METHODS: dict[str, tuple[str, ...]] = {
-    "exact": _GAIN_KEYS,
-    "nonadaptive": (*_GAIN_KEYS, "phat"),
-    "mrac": (*_GAIN_KEYS, "Gamma", "P0", "a0", "Q", "phat0", "variant", *_ROBUST_KEYS),
-    "pole_placement": (*_GAIN_KEYS, "Gamma", "Q2", "phat0", *_ROBUST_KEYS),
-    "input_output": (
-        *_GAIN_KEYS,
-        "Gamma",
-        "P0",
-        "a0",
-        "phat0",
-        "zero_dynamics_feedback",
-        "algorithm",
-        "Q2",
-        *_ROBUST_KEYS,
-    ),
-    "augmented_error": (*_GAIN_KEYS, "Gamma", "phat0", "filter_init", *_ROBUST_KEYS),
-}
-#: the adaptive methods and the option that holds their initial estimates
-_ADAPTIVE = ("mrac", "pole_placement", "input_output", "augmented_error")
-_VARIANTS = ("theorem_3_4_1", "corollary_3_4_1", "corollary_3_4_2", "theorem_3_6_1")
 #: run selectors of claim checks; no design may take these labels
 SELECTORS = ("all", "all-adaptive", "all-nonadaptive")
 _SLUG = re.compile(r"[^A-Za-z0-9_.-]+")
@@ -66,7 +40,10 @@ class DesignSpec:
 
     @property
     def adaptive(self) -> bool:
-        return self.method in _ADAPTIVE
+        """True when the method adapts estimates (the registry's ``adaptive``)."""
+        from ..synthesis import method
+
+        return method(self.method).adaptive
 
     @property
     def slug(self) -> str:
@@ -113,80 +90,62 @@ def _fmt_vector(vec: Sequence[float]) -> str:
 
 
 def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
+    from ..synthesis import method as registered
+    from ..synthesis import methods
+
     label = f.string("label", required=True)
-    method = f.string("method", required=True)
-    if not isinstance(label, str) or not isinstance(method, str):
+    name = f.string("method", required=True)
+    if not isinstance(label, str) or not isinstance(name, str):
         return []
     if not label.strip() or label in SELECTORS:
         f.fail(
             f"must be a non-empty name other than {', '.join(SELECTORS)}; got {label!r}",
             key="label",
         )
-    if method not in METHODS:
-        f.fail(f"unknown method {method!r} (allowed: {', '.join(METHODS)})", key="method")
+    if name not in methods():
+        f.fail(f"unknown method {name!r} (allowed: {', '.join(methods())})", key="method")
         return []
-    f.allow(("label", "method", *METHODS[method]))
+    record = registered(name)
+    f.allow(("label", "method", *record.option_names))
     n0 = len(f.problems)
-    given = [k for k in _GAIN_KEYS if k in f.data]
-    if len(given) != 1:
+    gain_keys = [o.name for o in record.options if o.kind == "gains"]
+    given = [k for k in gain_keys if k in f.data]
+    if gain_keys and len(given) != 1:
         f.fail(
-            f"give exactly one of {', '.join(_GAIN_KEYS)}; got {', '.join(given) or 'none'}",
+            f"give exactly one of {', '.join(gain_keys)}; got {', '.join(given) or 'none'}",
             key=None,
         )
     opts: dict[str, Any] = {}
-    for key in given:
-        v = f.raw(key)
-        if isinstance(v, list) and v and all(isinstance(r, list) for r in v):
-            # one list per output (MIMO)
-            bad = [x for r in v for x in r if isinstance(x, bool) or not isinstance(x, int | float)]
-            if bad:
-                f.fail(f"must hold numbers only; got {v!r}", key=key)
-            opts[key] = [[float(x) for x in r] for r in v] if not bad else None
-        else:
-            opts[key] = f.numbers(key)
-    for key in ("Gamma", "P0", "Q", "Q2"):
-        v = f.matrix(key)
-        if v is not MISSING:
-            opts[key] = v
-    a0 = f.number("a0", positive=True)
-    if a0 is not MISSING:
-        opts["a0"] = a0
-    for key in _PASS_THROUGH:
-        v = f.raw(key)
-        if v is not MISSING:
-            opts[key] = v
-    variant = f.string("variant")
-    if variant is not MISSING:
-        if variant not in _VARIANTS:
-            f.fail(f"unknown variant {variant!r} (allowed: {', '.join(_VARIANTS)})", key="variant")
-        opts["variant"] = variant
-    if method == "mrac":
-        if "Gamma" not in f.data:
-            f.fail("required for method = 'mrac' (the adaptation law uses Gamma^-1)", key="Gamma")
-        if "P0" not in f.data:
-            f.fail("required for method = 'mrac' (P1(0) > 0: a number times I or n x n)", key="P0")
-    if method == "pole_placement" and "Gamma" not in f.data:
-        f.fail(
-            "required for method = 'pole_placement' (the adaptation law uses Gamma^-1)", key="Gamma"
-        )
-    if method == "augmented_error" and "Gamma" not in f.data:
-        f.fail(
-            "required for method = 'augmented_error' (the adaptation law uses Gamma)", key="Gamma"
-        )
-    estimate_key = {
-        "nonadaptive": "phat",
-        "mrac": "phat0",
-        "pole_placement": "phat0",
-        "input_output": "phat0",
-        "augmented_error": "phat0",
-    }.get(method)
-    vectors: list[list[float]] | None = [None]  # type: ignore[list-item]
-    if estimate_key is not None:
+    for option in record.options:
+        key = option.name
+        if option.kind == "gains":
+            if key in f.data:
+                opts[key] = _gains(f, key)
+        elif option.kind == "matrix":
+            v = f.matrix(key)
+            if v is not MISSING:
+                opts[key] = v
+        elif option.kind == "positive":
+            v = f.number(key, positive=True)
+            if v is not MISSING:
+                opts[key] = v
+        elif option.kind == "choice":
+            v = f.string(key)
+            if v is not MISSING:
+                if v not in option.choices:
+                    f.fail(f"unknown {key} {v!r} (allowed: {', '.join(option.choices)})", key=key)
+                opts[key] = v
+        elif option.kind == "value":
+            v = f.raw(key)
+            if v is not MISSING:
+                opts[key] = v
+        if option.required and key not in f.data:
+            f.fail(f"required for method = {name!r} ({option.required})", key=key)
+    estimate_key = record.estimate
+    vectors: list[list[float] | None] | None = [None]
+    if estimate_key is not None and estimate_key in f.data:
         q = plant.n_parameters if plant is not None else 0
-        if estimate_key in f.data:
-            vectors = _vector_or_list(f, estimate_key, q)
-        elif method == "nonadaptive":
-            f.fail("required for method = 'nonadaptive' (the fixed estimates)", key="phat")
+        vectors = _vector_or_list(f, estimate_key, q)
     if len(f.problems) > n0 or vectors is None:
         return []
     out = []
@@ -194,11 +153,23 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
         o = dict(opts)
         run_label = label
         if vec is not None:
-            o[estimate_key] = vec
+            o[str(estimate_key)] = vec
             if len(vectors) > 1:
                 run_label = f"{label} {estimate_key}={_fmt_vector(vec)}"
-        out.append(DesignSpec(label=run_label, group=label, method=method, options=o))
+        out.append(DesignSpec(label=run_label, group=label, method=name, options=o))
     return out
+
+
+def _gains(f: Fields, key: str) -> Any:
+    """A gain option: numbers, or one list of numbers per output (MIMO)."""
+    v = f.raw(key)
+    if isinstance(v, list) and v and all(isinstance(r, list) for r in v):
+        bad = [x for r in v for x in r if isinstance(x, bool) or not isinstance(x, int | float)]
+        if bad:
+            f.fail(f"must hold numbers only; got {v!r}", key=key)
+            return None
+        return [[float(x) for x in r] for r in v]
+    return f.numbers(key)
 
 
 def parse_designs(

@@ -15,11 +15,10 @@ from .._errors import AdaptrackError
 from ..analysis import LyapunovCheck, Metrics, lyapunov_check, metrics
 from ._claims import ClaimVerdict, evaluate_claim
 from ._config import Scenario
-from ._designs import METHODS, DesignSpec
+from ._designs import DesignSpec
 from ._schema import ScenarioError
 
 __all__ = [
-    "FILTER_INITS",
     "TAIL_FRACTION",
     "RunResult",
     "ScenarioResult",
@@ -166,45 +165,23 @@ def _references(scenario: Scenario) -> Any:
 
 
 def _synthesize(scenario: Scenario, spec: DesignSpec, analysis: Any) -> Any:
-    from ..synthesis import (
-        augmented_error,
-        exact,
-        input_output,
-        mrac,
-        nonadaptive,
-        pole_placement,
-    )
+    from ..synthesis import method
 
-    factory = {
-        "exact": exact,
-        "mrac": mrac,
-        "nonadaptive": nonadaptive,
-        "pole_placement": pole_placement,
-        "input_output": input_output,
-        "augmented_error": augmented_error,
-    }[spec.method]
-    options = dict(spec.options)
-    options.pop("filter_init", None)  # not a synthesis option: it sets c0 (simulate_design)
     try:
-        return factory(scenario.plant, analysis=analysis, **options)
+        # the registry's factory; run options (filter_init) set c0 in simulate_design
+        return method(spec.method).synthesize(scenario.plant, analysis=analysis, **spec.options)
     except AdaptrackError as exc:
         raise ScenarioError(f"design {spec.label!r}: {exc}", source=_where(scenario)) from None
 
 
-#: ``filter_init`` of an augmented_error design: the initial value of the filter s
-FILTER_INITS = ("zero", "error")
+def _initial_state(scenario: Scenario, spec: DesignSpec, design: Any, x0: Any, ref: Any) -> Any:
+    """The run's c0 from the method's run options (registry ``initial_state``), or None."""
+    from ..synthesis import method
 
-
-def _filter_init(scenario: Scenario, spec: DesignSpec) -> str:
-    """``"zero"`` (s(0) = 0, the Design's controller_init) or ``"error"`` (s(0) = e(0))."""
-    value = spec.options.get("filter_init", "zero")
-    if value not in FILTER_INITS:
-        raise ScenarioError(
-            f"design {spec.label!r}: filter_init must be 'error' (the thesis's s(0) = e(0), "
-            f"(4.3.10)-(4.3.11)) or 'zero' (s(0) = 0, the default); got {value!r}",
-            source=_where(scenario),
-        )
-    return value
+    try:
+        return method(spec.method).initial(design, x0, ref, spec.options)
+    except AdaptrackError as exc:
+        raise ScenarioError(f"design {spec.label!r}: {exc}", source=_where(scenario)) from None
 
 
 def _where(scenario: Scenario) -> str:
@@ -225,26 +202,27 @@ def kernel_key(design: Any, trajectory: Any = None) -> str:
 def run_signal(traj: Any, name: str) -> tuple[np.ndarray, np.ndarray] | None:
     """``(t, |s(t)|)`` (Euclidean norm over components) of a signal derived from a run.
 
-    ``epsilon`` and ``xi``: the augmented error (4.3.12) and the prediction error (4.3.17)
-    of an ``augmented_error`` run, ``Sigma phat - w`` and ``e - s + eta - epsilon`` from
-    the saved controller states (:func:`~adaptrack.synthesis._augmented_error.
-    augmented_error_signals`); ``phat_dot``: the rate of the estimates, by second-order
-    differences on the output grid (``numpy.gradient``); ``e``: the tracking error vector;
-    ``c:<name>``: one controller state, by the name in ``traj.controller_names``.
+    A signal of the run's method (the registry's ``Method.signals``: ``epsilon`` and
+    ``xi``, the augmented error (4.3.12) and the prediction error (4.3.17) of an
+    ``augmented_error`` run, from the saved controller states); ``phat_dot``: the rate
+    of the estimates, by second-order differences on the output grid
+    (``numpy.gradient``); ``e``: the tracking error vector; ``c:<name>``: one controller
+    state, by the name in ``traj.controller_names``.
     None when the run does not have the signal (e.g. epsilon of an mrac run).
     """
-    from ..synthesis._augmented_error import augmented_error_signals
+    from ..synthesis import SynthesisError, method
 
     t = np.asarray(traj.t, dtype=float)
     e = np.asarray(traj.e, dtype=float).reshape(t.size, -1)
     c = np.asarray(traj.c, dtype=float).reshape(t.size, -1)
     phat = np.asarray(traj.phat, dtype=float).reshape(t.size, -1)
-    if name in ("epsilon", "xi"):
-        q = phat.shape[1]
-        if traj.design != "augmented_error" or c.shape[1] != q + e.shape[1] * q + 3 * e.shape[1]:
-            return None
-        eps, xi = augmented_error_signals(c, e, q)
-        return t, np.linalg.norm(eps if name == "epsilon" else xi, axis=1)
+    try:
+        derived = method(traj.design).signals.get(name)
+    except SynthesisError:  # a Design made by hand, of no registered method
+        derived = None
+    if derived is not None:
+        values = derived(c, e, phat.shape[1])
+        return None if values is None else (t, np.linalg.norm(values, axis=1))
     if name == "phat_dot":
         if phat.shape[1] == 0 or t.size < 2:
             return None
@@ -314,11 +292,7 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
     t_eval = np.linspace(0.0, sim.t_final, sim.n_points)
     opts = {k: tuple(v) if isinstance(v, list) else v for k, v in sim.options().items()}
     reference, x0 = _references(scenario), np.asarray(sim.x0, dtype=float)
-    c0 = None
-    if spec.method == "augmented_error" and _filter_init(scenario, spec) == "error":
-        from ..synthesis import augmented_error_initial_state
-
-        c0 = augmented_error_initial_state(design, x0, reference)
+    c0 = _initial_state(scenario, spec, design, x0, reference)
     try:
         traj = simulate(
             design,
@@ -362,6 +336,8 @@ def _sweep(
     analysis: Any,
     report: Callable[[RunResult], None],
 ) -> list[SensitivityPoint]:
+    from ..synthesis import method
+
     sens = scenario.sensitivity
     if sens is None:
         return []
@@ -371,7 +347,7 @@ def _sweep(
     for gamma in sens.Gamma:
         for scale in sens.P0_scale:
             opts = dict(base.options, Gamma=gamma)
-            if "P0" in METHODS[base.method]:  # methods without P1(0) (augmented_error, ...)
+            if "P0" in method(base.method).option_names:  # methods with P1(0) only
                 opts["P0"] = _scaled(base.options.get("P0"), scale)
             spec = dataclasses.replace(
                 base, options=opts, label=f"{base.label} Gamma={gamma:g} P0x{scale:g}"

@@ -12,20 +12,29 @@
 
 Gains follow one convention (:func:`companion_gains`); desired outputs come
 from a :class:`Reference`. Every method returns a :class:`Design`, the
-contract that codegen compiles.
+contract that codegen compiles. Which theorem a method implements, where it has
+several, is its option ``variant=`` (``mrac``: ``VARIANTS``; ``input_output``:
+``"A"``/``"B"``).
+
+The registry (:func:`method`, :func:`methods`, :func:`register_method`) holds one
+:class:`Method` record per method: factory, options, adaptive or not, the estimate
+option, the adaptation metric, run-dependent initial state and derived signals.
+Scenarios, ``adaptrack run`` and ``adaptrack compare`` read it, so a new method is
+one module and one :func:`register_method` call.
 """
 
-from ._augmented_error import augmented_error as _augmented_error_method
 from ._augmented_error import augmented_error_initial_state as augmented_error_initial_state
+from ._design import Adaptation as Adaptation
 from ._design import Design as Design
-from ._exact import exact as exact
-from ._input_output import input_output as _input_output_method
+from ._methods import augmented_error as augmented_error
+from ._methods import exact as exact
+from ._methods import input_output as input_output
+from ._methods import mrac as mrac
+from ._methods import nonadaptive as nonadaptive
+from ._methods import pole_placement as pole_placement
 from ._mrac import VARIANTS as VARIANTS
-from ._mrac import mrac as _mrac_method
-from ._nonadaptive import nonadaptive as nonadaptive
 from ._options import OptionsError as OptionsError
 from ._options import SynthesisError as SynthesisError
-from ._pole_placement import pole_placement as _pole_placement_method
 from ._reference import TIME as TIME
 from ._reference import Reference as Reference
 from ._reference import callable_reference as callable_reference
@@ -38,22 +47,25 @@ from ._reference import sum_of_sinusoids as sum_of_sinusoids
 from ._reference_model import companion_gains as companion_gains
 from ._reference_model import companion_matrix as companion_matrix
 from ._reference_model import lyapunov_solution as lyapunov_solution
+from ._registry import OPTION_KINDS as OPTION_KINDS
+from ._registry import Method as Method
+from ._registry import MethodOption as MethodOption
+from ._registry import method as method
+from ._registry import methods as methods
+from ._registry import register_method as register_method
 from ._robust import MODIFICATION_OPTIONS as MODIFICATION_OPTIONS
 from ._robust import modify as modify
 from ._robust import with_modifications as with_modifications
 
-# every adaptive method takes the robust options projection=, sigma=, dead_zone=
-# (docs/robust.md); the private modules keep the unwrapped functions
-mrac = with_modifications(_mrac_method)
-pole_placement = with_modifications(_pole_placement_method)
-input_output = with_modifications(_input_output_method)
-augmented_error = with_modifications(_augmented_error_method)
-
 __all__ = [
     "MODIFICATION_OPTIONS",
+    "OPTION_KINDS",
     "TIME",
     "VARIANTS",
+    "Adaptation",
     "Design",
+    "Method",
+    "MethodOption",
     "OptionsError",
     "Reference",
     "SynthesisError",
@@ -67,12 +79,15 @@ __all__ = [
     "expression",
     "input_output",
     "lyapunov_solution",
+    "method",
+    "methods",
     "modify",
     "mrac",
     "nonadaptive",
     "pole_placement",
     "polynomial",
     "quintic",
+    "register_method",
     "sinusoid",
     "sum_of_sinusoids",
     "with_modifications",

@@ -66,16 +66,19 @@ controller states (the scenario claims ``signal_vanishes`` read them).
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, TypeAlias
 
 import numpy as np
 import sympy as sp
 
 from ..geometry import Analysis
 from ..model import Plant
-from ._design import Design
+from ._adaptation import gain_matrix, parameter_error, require_parameters
+from ._design import Adaptation, Design
 from ._law import Namer, gains_for, linearization, tracking_law
 from ._options import (
+    OptionsError,
     SynthesisError,
     check_unknown,
     finite_vector,
@@ -84,13 +87,26 @@ from ._options import (
 )
 from ._reference_model import lyapunov_solution
 
-__all__ = ["augmented_error", "augmented_error_initial_state", "augmented_error_signals"]
+__all__ = [
+    "FILTER_INITS",
+    "OPTIONS",
+    "augmented_error",
+    "augmented_error_initial_state",
+    "augmented_error_signals",
+    "epsilon_signal",
+    "filter_initial_state",
+    "xi_signal",
+]
 
 _METHOD = "augmented_error"
-_ALLOWED = ("poles", "coefficients", "gains", "Gamma", "phat0", "analysis")
+#: the options augmented_error takes (besides ``analysis``)
+OPTIONS = ("poles", "coefficients", "gains", "Gamma", "phat0")
+#: run option ``filter_init``: the initial value of the filter s (``"zero"``: s(0) = 0, the
+#: Design's controller_init; ``"error"``: s(0) = e(0), :func:`augmented_error_initial_state`)
+FILTER_INITS = ("zero", "error")
 _MAX_Q = 2
 
-Matrix = sp.ImmutableMatrix
+Matrix: TypeAlias = sp.ImmutableMatrix
 
 
 def _inverse(A: Matrix) -> Matrix:
@@ -160,9 +176,8 @@ def augmented_error(
         raise TypeError(f"{_METHOD} expects a Plant; got {type(plant).__name__}")
     model = plant.design_model()
     q = model.n_parameters
-    problems = check_unknown(_METHOD, unknown, _ALLOWED)
-    if q == 0:
-        problems.append("the plant has no unknown parameters; nothing to adapt: use exact()")
+    problems = check_unknown(_METHOD, unknown, (*OPTIONS, "analysis"))
+    require_parameters(model, problems)
     if Gamma is None:
         problems.append("option 'Gamma' is required: the adaptation gain, q x q SPD or a scalar")
     raise_problems(problems, _METHOD)
@@ -195,19 +210,16 @@ def augmented_error(
     law = tracking_law(lin, per_output, namer)
     e, Yx, Yp, A1 = law.error, lin.Y_x, lin.Y_p, law.A1_symbolic
     phat = Matrix(lin.estimates)
-    ptilde = Matrix(model.parameter_symbols) - phat
+    ptilde = parameter_error(lin)
 
     sig = [[namer(f"Sigma_{i}_{j}") for j in range(1, q + 1)] for i in range(1, n + 1)]
     w = [namer(f"w_{i}") for i in range(1, n + 1)]
     eta = [namer(f"eta_{i}") for i in range(1, n + 1)]
     s = [namer(f"s_{i}") for i in range(1, n + 1)]
-    g_syms = [[namer(f"Gamma_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
-    p_syms = [
-        [namer(f"P_{i}_{j}") if j >= i else None for j in range(1, n + 1)] for i in range(1, n + 1)
-    ]
+    gamma = gain_matrix(namer, "Gamma", Gm, upper=False)
+    p = gain_matrix(namer, "P", lyapunov_solution(law.A1, np.eye(n)), upper=True)
     Sig, W, Eta, S = Matrix(sig), Matrix(w), Matrix(eta), Matrix(s)
-    G = Matrix(g_syms)
-    P = Matrix(n, n, lambda i, j: p_syms[min(i, j)][max(i, j)])
+    G, P = gamma.matrix, p.matrix
 
     epsilon = Sig * phat - W
     xi = e - S + Eta - epsilon
@@ -225,40 +237,27 @@ def augmented_error(
     Gi = _inverse(G)
     V = (ptilde.T * Gi * ptilde)[0] + 2 * (m.T * P * m)[0]
 
-    P_num = lyapunov_solution(law.A1, np.eye(n))
     states = (*lin.estimates, *(v for row in sig for v in row), *w, *eta, *s)
     init = (*(float(v) for v in ph0), *([0.0] * (n * q + 3 * n)))
-    gain_syms = (
-        *law.gain_symbols,
-        *(v for row in g_syms for v in row),
-        *(p_syms[i][j] for i in range(n) for j in range(i, n)),
-    )
-    gain_vals = (
-        *law.gain_values,
-        *(float(v) for v in Gm.ravel()),
-        *(float(P_num[i, j]) for i in range(n) for j in range(i, n)),
-    )
+    # the eta rows carry Y_p phat': a robust modification of phat' rewrites them too
+    eta_rows = tuple(range(q + n * q + n, q + n * q + 2 * n))
     options: dict[str, Any] = {
         "gains": [k.tolist() for k in law.gains],
         "Gamma": Gm.tolist(),
         "phat0": ph0.tolist(),
     }
-    return Design(
+    return Design.from_law(
+        law,
         method=_METHOD,
         plant=lin.model,
         controller_states=tuple(states),
         controller_init=tuple(init),
-        reference_symbols=law.reference_symbols,
-        reference_orders=law.reference_orders,
-        gain_symbols=tuple(gain_syms),
-        gain_values=tuple(gain_vals),
-        control=Matrix(law.control),
+        gain_symbols=(*law.gain_symbols, *gamma.symbols, *p.symbols),
+        gain_values=(*law.gain_values, *gamma.values, *p.values),
         controller_rhs=rhs,
-        error=Matrix(e),
         lyapunov=V,
-        guard=law.guard,
         estimate_slice=(0, q),
-        A1=law.A1,
+        adaptation=Adaptation(matrix=G, metric="direct", rate_filter=eta_rows),
         options=options,
         description=(
             "Algorithm IV (augmented error, sections 4.3-4.4): filters Sigma, w, eta, s; "
@@ -368,3 +367,36 @@ def augmented_error_signals(c: Any, e: Any, q: int) -> tuple[np.ndarray, np.ndar
     w, eta, s = c[..., at : at + N], c[..., at + N : at + 2 * N], c[..., at + 2 * N :]
     eps = np.einsum("...ij,...j->...i", Sig, ph) - w
     return eps, e - s + eta - eps
+
+
+def filter_initial_state(
+    design: Design, x0: np.ndarray, reference: Any, run: Mapping[str, Any]
+) -> np.ndarray | None:
+    """The run option ``filter_init``: None (s(0) = 0) or the c0 with s(0) = e(0).
+
+    The registry's ``initial_state`` of augmented_error; ``run`` holds the design's
+    ``filter_init`` when the scenario gives it (``"zero"``, the default, or ``"error"``).
+    """
+    value = run.get("filter_init", "zero")
+    if value not in FILTER_INITS:
+        raise OptionsError(
+            "filter_init must be 'error' (the thesis's s(0) = e(0), (4.3.10)-(4.3.11)) or "
+            f"'zero' (s(0) = 0, the default); got {value!r}",
+            method=_METHOD,
+        )
+    return augmented_error_initial_state(design, x0, reference) if value == "error" else None
+
+
+def _layout_matches(c: np.ndarray, e: np.ndarray, q: int) -> bool:
+    N = e.shape[-1]
+    return bool(c.shape[-1] == q + N * q + 3 * N)
+
+
+def epsilon_signal(c: np.ndarray, e: np.ndarray, q: int) -> np.ndarray | None:
+    """epsilon (4.3.12) of saved states (registry signal), None for another layout."""
+    return augmented_error_signals(c, e, q)[0] if _layout_matches(c, e, q) else None
+
+
+def xi_signal(c: np.ndarray, e: np.ndarray, q: int) -> np.ndarray | None:
+    """xi (4.3.17) of saved states (registry signal), None for another layout."""
+    return augmented_error_signals(c, e, q)[1] if _layout_matches(c, e, q) else None

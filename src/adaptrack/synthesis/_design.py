@@ -20,24 +20,89 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import sympy as sp
 
 from ..model import Plant
+from ._options import SynthesisError
 
-__all__ = ["Design"]
+if TYPE_CHECKING:
+    from ._law import TrackingLaw
+
+__all__ = ["METRICS", "Adaptation", "Design"]
+
+#: metric of an adaptive law ``phat' = W tau`` -> what W is and the term of V it pairs with
+METRICS: Mapping[str, str] = {
+    "inverse": "W = Gamma^-1, V has ptilde^T Gamma ptilde",
+    "direct": "W = Gamma, V has ptilde^T Gamma^-1 ptilde",
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Adaptation:
+    """The adaptation matrix of an adaptive law and the metric its Lyapunov function uses.
+
+    Every adaptive law here reads ``phat' = W tau`` and its V contains
+    ``ptilde^T W^{-1} ptilde``; projection, sigma-modification and dead zone
+    (:func:`modify`) must act in that metric (docs/robust.md).
+
+    Parameters
+    ----------
+    matrix
+        ``W`` as q x q runtime symbols (entries of the Design's ``gain_symbols``):
+        ``Gammainv_i_j`` for Algorithms I-III, ``Gamma_i_j`` for Algorithm IV.
+    metric
+        ``"inverse"`` (W = Gamma^{-1}, V has ptilde^T Gamma ptilde: (3.4.2),
+        (4.2.5), (5.3.12c)) or ``"direct"`` (W = Gamma, V has ptilde^T Gamma^{-1}
+        ptilde: Algorithm IV); the keys of :data:`METRICS`.
+    rate_filter
+        Indices of the controller states whose rows are driven by ``Y_p phat'``
+        (Algorithm IV's ``eta' = A1 eta + Y_p phat'``, one per error entry); a
+        modification of phat' rewrites them too. Empty for the other laws.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> a = Adaptation(matrix=sp.ImmutableMatrix([[sp.Symbol("Gammainv_1_1")]]), metric="inverse")
+    >>> a.text
+    'W = Gamma^-1, V has ptilde^T Gamma ptilde'
+    """
+
+    matrix: sp.ImmutableMatrix
+    metric: str
+    rate_filter: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.metric not in METRICS:
+            raise SynthesisError(
+                f"Adaptation.metric must be one of {', '.join(METRICS)}; got {self.metric!r}"
+            )
+        if not isinstance(self.matrix, sp.MatrixBase) or self.matrix.rows != self.matrix.cols:
+            raise SynthesisError(
+                f"Adaptation.matrix must be a square matrix of symbols; got {self.matrix!r}"
+            )
+
+    @property
+    def text(self) -> str:
+        """What W is and the term of V it pairs with (for descriptions and records)."""
+        return METRICS[self.metric]
 
 
 @dataclass(frozen=True, kw_only=True)
 class Design:
     """A synthesized controller (see the module docstring for the symbols).
 
-    Attributes
+    Construction checks the layout (lengths, shapes, the estimate slice, the
+    adaptation matrix) and raises :class:`SynthesisError` naming every problem;
+    it does not check which symbols the expressions use (codegen names those).
+
+    Parameters
     ----------
     method
-        Short name: ``"exact"``, ``"nonadaptive"``, ``"mrac"``, ...
+        Short name: ``"exact"``, ``"nonadaptive"``, ``"mrac"``, ... (the registry's
+        name of the method, :func:`method`).
     plant
         The design model the controller was built for.
     controller_states, controller_init
@@ -59,10 +124,27 @@ class Design:
         stops when its magnitude falls below a threshold.
     estimate_slice
         ``(start, stop)`` of phat inside c (``(0, 0)`` when not adaptive).
+    adaptation
+        The adaptation matrix and metric of an adaptive law (:class:`Adaptation`),
+        None for a static design or one whose estimates are not adapted by a law
+        of that form.
+    zero_dynamics
+        The complementary coordinates z2 (expressions in x) of a design with zero
+        dynamics (Ch. 5), so a diverging run can name them; empty otherwise.
     A1
         The error-dynamics matrix (companion form, Hurwitz), numeric.
     options
         The resolved options, for manifests.
+    description
+        One paragraph on the law, the theorem and the choices made.
+
+    Examples
+    --------
+    >>> from adaptrack import load_model
+    >>> from adaptrack.synthesis import mrac
+    >>> d = mrac(load_model("ex3_8_1"), gains=[-100, -50], Gamma=0.1, P0=1.0)
+    >>> d.adaptive, d.estimate_slice, d.adaptation.metric, d.n_controller_states
+    (True, (0, 1), 'inverse', 5)
     """
 
     method: str
@@ -79,28 +161,104 @@ class Design:
     lyapunov: sp.Expr | None
     guard: sp.Expr
     estimate_slice: tuple[int, int] = (0, 0)
+    adaptation: Adaptation | None = field(default=None, compare=False)
+    zero_dynamics: tuple[sp.Expr, ...] = field(default=(), compare=False)
     A1: np.ndarray | None = field(default=None, compare=False)
     options: Mapping[str, Any] = field(default_factory=dict, compare=False)
     description: str = field(default="", compare=False)
 
+    def __post_init__(self) -> None:
+        problems = _layout_problems(self)
+        if problems:
+            raise SynthesisError(f"invalid Design of {self.method!r}: " + "; ".join(problems))
+
+    @classmethod
+    def from_law(
+        cls,
+        law: TrackingLaw,
+        *,
+        method: str,
+        plant: Plant,
+        control: sp.MatrixBase | None = None,
+        error: sp.MatrixBase | None = None,
+        A1: np.ndarray | None = None,
+        **fields: Any,
+    ) -> Design:
+        """A Design whose six shared fields come from the linearizing law.
+
+        ``reference_symbols``, ``reference_orders``, ``control``, ``error``,
+        ``guard`` and ``A1`` are taken from ``law`` (the shared tracking law of
+        (3.3.11)/(3.5.1)); a method that changes the control (state-dependent
+        gains, Algorithm II), the error (augmented error E, Ex 5.6.1) or A1
+        passes its own.
+
+        Parameters
+        ----------
+        law
+            The tracking law the method built (``_law.tracking_law``).
+        method
+            The method's registry name.
+        plant
+            The design model (``Linearization.model``).
+        control, error, A1
+            Replacements for the law's ``control``, ``error`` and ``A1`` (None: the law's).
+        **fields
+            Every other Design field (states, gains, rhs, lyapunov, ...).
+
+        Returns
+        -------
+        Design
+
+        Examples
+        --------
+        A static proportional law on Ex 3.8.1 (what a new method module does):
+
+        >>> import sympy as sp
+        >>> from adaptrack import load_model
+        >>> from adaptrack.synthesis._law import Namer, linearization, tracking_law
+        >>> lin = linearization(load_model("ex3_8_1"), None, "demo")
+        >>> law = tracking_law(lin, [[-1.0, -2.0]], Namer(set(lin.taken)))
+        >>> d = Design.from_law(law, method="demo", plant=lin.model, controller_states=(),
+        ...     controller_init=(), gain_symbols=law.gain_symbols, gain_values=law.gain_values,
+        ...     controller_rhs=sp.ImmutableMatrix.zeros(0, 1), lyapunov=None)
+        >>> d.reference_symbols, d.A1.tolist()
+        ((yd, yd_1, yd_2), [[0.0, 1.0], [-1.0, -2.0]])
+        """
+        return cls(
+            method=method,
+            plant=plant,
+            reference_symbols=law.reference_symbols,
+            reference_orders=law.reference_orders,
+            control=sp.ImmutableMatrix(law.control if control is None else control),
+            error=sp.ImmutableMatrix(law.error if error is None else error),
+            guard=law.guard,
+            A1=law.A1 if A1 is None else A1,
+            **fields,
+        )
+
     @property
     def states(self) -> tuple[sp.Symbol, ...]:
+        """The plant states ``x`` (``plant.states``)."""
         return self.plant.states
 
     @property
     def inputs(self) -> tuple[sp.Symbol, ...]:
+        """The plant inputs ``u`` (``plant.inputs``)."""
         return self.plant.inputs
 
     @property
     def parameters(self) -> tuple[sp.Symbol, ...]:
+        """The true-parameter symbols ``p`` (``plant.parameter_symbols``)."""
         return self.plant.parameter_symbols
 
     @property
     def adaptive(self) -> bool:
+        """True when the controller state holds estimates (a non-empty estimate slice)."""
         return self.estimate_slice[1] > self.estimate_slice[0]
 
     @property
     def n_controller_states(self) -> int:
+        """``len(c)``."""
         return len(self.controller_states)
 
     def content_key(self) -> str:
@@ -113,3 +271,54 @@ class Design:
         parts.append(sp.srepr(self.lyapunov) if self.lyapunov is not None else "None")
         parts.append(sp.srepr(self.guard))
         return "\x1f".join(parts)
+
+
+def _layout_problems(d: Design) -> list[str]:
+    """Every inconsistency of a Design's layout, as message parts (empty when valid)."""
+    out: list[str] = []
+    if not isinstance(d.plant, Plant):
+        return [f"plant must be a Plant; got {type(d.plant).__name__}"]
+    nc = len(d.controller_states)
+    if len(d.controller_init) != nc:
+        out.append(
+            f"controller_init has {len(d.controller_init)} values for {nc} controller_states"
+        )
+    if len(d.gain_values) != len(d.gain_symbols):
+        out.append(f"gain_values has {len(d.gain_values)} values for {len(d.gain_symbols)} gains")
+    n_ref = sum(int(o) + 1 for o in d.reference_orders)
+    if len(d.reference_symbols) != n_ref:
+        out.append(
+            f"reference_symbols has {len(d.reference_symbols)} symbols; reference_orders "
+            f"{tuple(d.reference_orders)} need {n_ref}"
+        )
+    for name in ("control", "controller_rhs", "error"):
+        if not isinstance(getattr(d, name), sp.MatrixBase):
+            out.append(f"{name} must be a SymPy matrix; got {type(getattr(d, name)).__name__}")
+    if out:
+        return out
+    m = len(d.plant.inputs)
+    if d.control.shape != (m, 1):
+        out.append(f"control has shape {d.control.shape}; the plant has {m} inputs (m x 1)")
+    if d.controller_rhs.shape != (nc, 1):
+        out.append(f"controller_rhs has shape {d.controller_rhs.shape}; expected ({nc}, 1)")
+    if d.error.cols != 1:
+        out.append(f"error must be a column; got shape {d.error.shape}")
+    lo, hi = d.estimate_slice
+    if not 0 <= lo <= hi <= nc:
+        out.append(f"estimate_slice {d.estimate_slice} is outside the {nc} controller states")
+    a = d.adaptation
+    if a is not None:
+        q = hi - lo
+        if a.matrix.shape != (q, q):
+            out.append(
+                f"adaptation.matrix is {a.matrix.rows} x {a.matrix.cols}; the estimate slice "
+                f"holds q = {q} estimates"
+            )
+        gains = set(d.gain_symbols)
+        stray = sorted(str(s) for s in a.matrix if s not in gains)
+        if stray:
+            out.append(f"adaptation.matrix entries {stray} are not gain_symbols")
+        bad = [k for k in a.rate_filter if not 0 <= k < nc]
+        if bad:
+            out.append(f"adaptation.rate_filter indices {bad} are not controller states")
+    return out

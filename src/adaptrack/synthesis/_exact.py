@@ -21,9 +21,10 @@ from ._design import Design
 from ._law import Namer, degree_note, exact_number, gains_for, linearization, tracking_law
 from ._options import check_unknown, raise_problems
 
-__all__ = ["exact"]
+__all__ = ["OPTIONS", "exact"]
 
-_ALLOWED = ("poles", "coefficients", "gains", "analysis")
+#: the options exact takes (besides ``analysis``)
+OPTIONS = ("poles", "coefficients", "gains")
 
 
 def exact(
@@ -79,28 +80,23 @@ def exact(
     >>> d.gain_values
     (-100.0, -25.0)
     """
-    problems = check_unknown("exact", unknown, _ALLOWED)
+    problems = check_unknown("exact", unknown, (*OPTIONS, "analysis"))
     raise_problems(problems, "exact")
     lin = linearization(plant, analysis, "exact")
     per_output = gains_for(lin, "exact", poles=poles, coefficients=coefficients, gains=gains)
     true = {ph: exact_number(v) for ph, v in zip(lin.estimates, lin.model.true_values, strict=True)}
     law = tracking_law(lin, per_output, Namer(set(lin.taken)), estimates=true)
-    return Design(
+    return Design.from_law(
+        law,
         method="exact",
         plant=lin.model,
         controller_states=(),
         controller_init=(),
-        reference_symbols=law.reference_symbols,
-        reference_orders=law.reference_orders,
         gain_symbols=law.gain_symbols,
         gain_values=law.gain_values,
-        control=law.control,
         controller_rhs=sp.ImmutableMatrix.zeros(0, 1),
-        error=law.error,
         lyapunov=None,
-        guard=law.guard,
         estimate_slice=(0, 0),
-        A1=law.A1,
         options={"gains": [k.tolist() for k in law.gains]},
         description=(
             "Exact feedback linearization (3.3.3) with the true parameters "

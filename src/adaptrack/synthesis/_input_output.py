@@ -20,12 +20,16 @@ uses only the first r rows). Algorithm A (5.3.12) is the law of Algorithm I on i
     phat' = + Gamma^{-1} Z_x^T P1^{-1} e                                     (5.3.12c)
     P1'   = P1 A1^T + A1 P1 + Q1,  Q1 = (a0 + 1) I + D D^T,  D = Z_p Gamma^{-1} Z_x^T
 
-with ``Pinv = P1^{-1}`` (r x r) stored as the controller state, as in
-:mod:`._mrac`: ``Pinv' = -(A1^T Pinv + Pinv A1 + Pinv Q1 Pinv)``.
+The controller state is P1 itself (r x r, row-major), exactly as in :mod:`._mrac`: the
+same function (``_adaptation.algorithm_one``) builds both laws, ``P1^{-1} e`` is the
+symbolic LDL^T solve of ``P1 w = e`` and ``P1(0) = P0``. (Earlier versions of adaptrack
+stored ``Pinv = P1^{-1}`` with ``Pinv' = -(A1^T Pinv + Pinv A1 + Pinv Q1 Pinv)``:
+the same solution, with more step-size rejections.) Below, ``Pinv = P1^{-1}``, which
+obeys ``Pinv' = -Pinv P1' Pinv`` (from ``P1 Pinv = I``).
 
 Lyapunov function (the e-part of (5.3.16), with ptilde^T Gamma ptilde, erratum 16)
 
-    V = e^T Pinv e + ptilde^T Gamma ptilde.
+    V = e^T Pinv e + ptilde^T Gamma ptilde = e^T w + ptilde^T Gamma ptilde.
 
 With phat' above, ``Z_p ptilde' = -D Pinv e``, so ``e' = (A1 - D Pinv) e + Z_x ptilde``
 (5.3.12a) and, term by term as in Algorithm I,
@@ -58,7 +62,7 @@ identically 0 for regulation) and the augmented error ``E = (e, z2 - z2d)``
 
 (rows 1..r from (5.3.11) plus ``b k_z^T (z2 - z2d)``; rows r+1..n by subtracting
 the filter). That is Algorithm I's error model on E, so the same law with
-``Pinv`` n x n, ``Z_x, Z_p`` padded with zero rows, ``D = [Z_p;0] Gamma^{-1} [Z_x;0]^T``
+P1 (and ``Pinv``) n x n, ``Z_x, Z_p`` padded with zero rows, ``D = [Z_p;0] Gamma^{-1} [Z_x;0]^T``
 and ``Q1 = (a0 + 1) I + D D^T`` gives ``V = E^T Pinv E + ptilde^T Gamma ptilde`` with
 
     V' = -E^T Pinv (a0 I + (I + D)(I + D)^T) Pinv E <= 0,
@@ -67,8 +71,8 @@ the derivation above with e -> E and A1 -> Ac. Here V bounds z2 too. For Ex 5.6.
 (x3' = x1 - 4 x3): A21 = (1, 0), A22 = -4, and k = (-52, -14), k_z = -8 give
 ``det(sI - Ac) = (s + 6)^3`` (5.6.14).
 
-Option ``algorithm = "B"`` (Theorem 5.3.2, (5.3.20)-(5.3.23))
--------------------------------------------------------------
+Option ``variant = "B"`` (Theorem 5.3.2, (5.3.20)-(5.3.23))
+-----------------------------------------------------------
 The pole-placement law of Algorithm II on the r-dimensional error, under the extended
 matching condition for that error (only ``zhat1_r`` depends on phat): state-dependent
 gains ``k_j(x) = a2_j + (D P2)_(r, j)``, ``phat' = Gamma^{-1} Z_x^T P2 e`` with
@@ -89,7 +93,7 @@ k_i^T e_i``, gives the error model (5.5.5) in the form (5.3.11) with the block c
 ``A1 = diag(A1_1, A1_2)`` (R x R): every ``zhat1`` coordinate that is not the last of its
 block has ``L_ghat = 0``, and the last ones obey ``zhat1' = alpha_hat + S_hat u +
 Z_xm ptilde + Z_pm ptilde'`` by the same computation as (3.3.12). Hence the law (5.5.8) is
-Algorithm A above with ``Pinv`` R x R, ``D_m = Z_pm Gamma^{-1} Z_xm^T`` and
+Algorithm A above with P1 R x R, ``D_m = Z_pm Gamma^{-1} Z_xm^T`` and
 ``Q_m = (a0 + 1) I + D_m D_m^T`` (the thesis leaves Q_m undefined; this is (5.3.12e)), and
 the same V and V' hold, with e of length R. The Design's guard is ``det S_hat``: a run
 stops with status SINGULAR where it reaches ``guard_min``. The zero dynamics (5.4.10)
@@ -97,19 +101,30 @@ must be exponentially stable at the operating point (else SynthesisError); the
 zero-dynamics states and ``z2' = Psi(0, z2)`` are named in the Design's description and
 ``options["zero_dynamics"]``. Local exponential stability does not bound z2 globally: a run
 whose z2 escapes stops on the simulator's state bound (status STATE_BOUND).
-``zero_dynamics_feedback`` and algorithm B are SISO only.
+``zero_dynamics_feedback`` and variant B are SISO only.
+
+Option ``variant`` is the keyword :func:`mrac` uses for its theorems: ``"A"`` (default)
+or ``"B"``. The Design records it as ``options["variant"]`` and the z2 coordinates as
+``Design.zero_dynamics`` (a run that stops on the state bound names them).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 import sympy as sp
 
 from ..geometry import Analysis, is_generically_zero
 from ..model import Plant
-from ._design import Design
+from ._adaptation import (
+    algorithm_one,
+    gamma_inverse,
+    parameter_error,
+    require_parameters,
+    theorem_3_4_1_Q1,
+)
+from ._design import Adaptation, Design
 from ._input_output_b import algorithm_b, check_matching
 from ._law import (
     Linearization,
@@ -120,7 +135,6 @@ from ._law import (
     parameter_energy,
     tracking_law,
 )
-from ._mrac import _symmetric
 from ._options import (
     OptionsError,
     SynthesisError,
@@ -131,10 +145,13 @@ from ._options import (
     spd_matrix,
 )
 
-__all__ = ["input_output"]
+__all__ = ["OPTIONS", "VARIANTS", "input_output"]
 
 _METHOD = "input_output"
-_ALLOWED = (
+#: Algorithm A (Theorem 5.3.1 / 5.5.1, (5.3.12)) and Algorithm B (Theorem 5.3.2)
+VARIANTS = ("A", "B")
+#: the options input_output takes (besides ``analysis``)
+OPTIONS = (
     "poles",
     "coefficients",
     "gains",
@@ -143,14 +160,13 @@ _ALLOWED = (
     "a0",
     "phat0",
     "zero_dynamics_feedback",
-    "algorithm",
+    "variant",
     "Q2",
-    "analysis",
 )
 # random points used to fit A21, A22 of the option (then verified symbolically)
 _FIT_SEED = 5061
 
-Matrix = sp.ImmutableMatrix
+Matrix: TypeAlias = sp.ImmutableMatrix
 
 
 def _linear_complement(lin: Linearization, z2: tuple[sp.Expr, ...]) -> tuple[Matrix, Matrix]:
@@ -218,7 +234,7 @@ def input_output(
     a0: Any = None,
     phat0: Any = None,
     zero_dynamics_feedback: Any = None,
-    algorithm: Any = None,
+    variant: Any = "A",
     Q2: Any = None,
     analysis: Analysis | None = None,
     **unknown: Any,
@@ -238,8 +254,8 @@ def input_output(
     Gamma
         Required: ``Gamma > 0`` (q x q or a scalar times I); the law uses ``Gamma^{-1}``.
     P0
-        Required for algorithm A: ``P1(0) > 0``, r x r (n x n with
-        ``zero_dynamics_feedback``), or a scalar times I. The state holds ``P0^{-1}``.
+        Required for variant A: ``P1(0) > 0``, r x r (n x n with
+        ``zero_dynamics_feedback``), or a scalar times I. ``P1(0) = P0`` (the state is P1).
     a0
         ``a0 > 0`` of (5.3.12e) (default 1).
     phat0
@@ -247,11 +263,12 @@ def input_output(
     zero_dynamics_feedback
         Optional gains ``k_z`` (n - r numbers) on ``z2 - z2d`` (module doc); needs
         linear complementary dynamics and a Hurwitz ``Ac``.
-    algorithm
-        ``"A"`` (default, (5.3.12) / (5.5.8)) or ``"B"`` ((5.3.20)-(5.3.23), SISO, extended
-        matching for the r-dimensional error).
+    variant
+        Which theorem: ``"A"`` (default; Algorithm A, Theorem 5.3.1 / 5.5.1, (5.3.12) /
+        (5.5.8)) or ``"B"`` (Algorithm B, Theorem 5.3.2, (5.3.20)-(5.3.23), SISO, extended
+        matching for the r-dimensional error); the keyword ``mrac`` uses for its theorems.
     Q2
-        Algorithm B only: ``Q2 > 0`` (r x r or a scalar times I; default I) of
+        Variant B only: ``Q2 > 0`` (r x r or a scalar times I; default I) of
         ``P2 A2 + A2^T P2 = -Q2``.
     analysis
         ``analyze(plant)`` if already computed.
@@ -264,8 +281,8 @@ def input_output(
         Algorithm B: as :func:`pole_placement`'s layout (states ``<p>_hat...``, gains
         ``k_1..k_r, Gammainv_.., P2_i_j`` upper triangle, ``V = e^T P2 e + ptilde^T Gamma
         ptilde``, ``A1 = A2``). Algorithm A: ``method = "input_output"``;
-        ``controller_states = (<p>_hat..., Pinv_1_1, ...,
-        Pinv_N_N[, z2d_1, ...])`` with N = r (N = n and the filter with the option);
+        ``controller_states = (<p>_hat..., P1_1_1, ...,
+        P1_N_N[, z2d_1, ...])`` with N = r (N = n and the filter with the option);
         ``gain_symbols = (k_1, ..., k_r[, kz_1, ...], a0, Gammainv_1_1, ...)``;
         ``error`` = e (r) or E = (e, z2 - z2d) (n); ``A1`` = A1 or Ac;
         ``lyapunov`` = V; ``estimate_slice = (0, q)``.
@@ -275,11 +292,11 @@ def input_output(
     OptionsError
         Unknown keyword, Gamma or P0 missing or invalid, a0 <= 0, invalid gains,
         ``zero_dynamics_feedback`` of the wrong length or with a non-Hurwitz Ac,
-        ``algorithm`` not "A"/"B", Q2 with A, or P0/a0/zero_dynamics_feedback with B.
+        ``variant`` not "A"/"B", Q2 with A, or P0/a0/zero_dynamics_feedback with B.
     SynthesisError
         Relative degree undefined, r = n (use mrac), more than two inputs, zero
-        dynamics not exponentially stable, (option) nonlinear z2 dynamics, algorithm B
-        or zero_dynamics_feedback with several inputs, algorithm B without the extended
+        dynamics not exponentially stable, (option) nonlinear z2 dynamics, variant B
+        or zero_dynamics_feedback with several inputs, variant B without the extended
         matching condition for the r-dimensional error or with Z_x depending on u.
 
     Examples
@@ -288,7 +305,7 @@ def input_output(
     >>> d = input_output(load_model("ex5_6_1"), poles=[-6, -6], Gamma=0.1, P0=10.0,
     ...                  phat0=[0.5])
     >>> [str(s) for s in d.controller_states]
-    ['p_hat', 'Pinv_1_1', 'Pinv_1_2', 'Pinv_2_1', 'Pinv_2_2']
+    ['p_hat', 'P1_1_1', 'P1_1_2', 'P1_2_1', 'P1_2_2']
     >>> d.gain_values
     (-36.0, -12.0, 1.0, 10.0)
     """
@@ -296,15 +313,14 @@ def input_output(
         raise TypeError(f"{_METHOD} expects a Plant; got {type(plant).__name__}")
     model = plant.design_model()
     n, q = model.n_states, model.n_parameters
-    problems = check_unknown(_METHOD, unknown, _ALLOWED)
-    alg = "A" if algorithm is None else algorithm
-    if alg not in ("A", "B"):
+    problems = check_unknown(_METHOD, unknown, (*OPTIONS, "analysis"))
+    alg = variant
+    if alg not in VARIANTS:
         problems.append(
-            "option 'algorithm' must be 'A' (Theorem 5.3.1, (5.3.12)) or 'B' (Theorem 5.3.2, "
-            f"(5.3.20)-(5.3.23)); got {algorithm!r}"
+            f"unknown variant {variant!r} (allowed: 'A', Theorem 5.3.1, (5.3.12); "
+            "'B', Theorem 5.3.2, (5.3.20)-(5.3.23))"
         )
-    if q == 0:
-        problems.append("the plant has no unknown parameters; nothing to adapt: use exact()")
+    require_parameters(model, problems)
     if Gamma is None:
         problems.append("option 'Gamma' is required: the adaptation gain, q x q SPD or a scalar")
     if alg == "B":
@@ -315,24 +331,24 @@ def input_output(
         ):
             if value is not None:
                 problems.append(
-                    f"option '{name}' is not used by algorithm 'B' (P2 is fixed by "
+                    f"option '{name}' is not used by variant 'B' (P2 is fixed by "
                     f"P2 A2 + A2^T P2 = -Q2); got {value!r}"
                 )
     else:
         if P0 is None:
             problems.append("option 'P0' is required: P1(0) > 0, a matrix or a scalar times I")
         if Q2 is not None:
-            problems.append(f"option 'Q2' is used only by algorithm 'B'; got {Q2!r}")
+            problems.append(f"option 'Q2' is used only by variant 'B'; got {Q2!r}")
     a0v = positive_scalar("a0", 1.0 if a0 is None else a0, problems)
     raise_problems(problems, _METHOD)
 
     lin = linearization(plant, analysis, _METHOD)
     m = model.n_inputs
     if m != 1 and (alg == "B" or zero_dynamics_feedback is not None):
-        what = "algorithm 'B'" if alg == "B" else "zero_dynamics_feedback"
+        what = "variant 'B'" if alg == "B" else "zero_dynamics_feedback"
         raise SynthesisError(
             f"{_METHOD}: {model.name} has {m} inputs; {what} is implemented for SISO "
-            "plants only (section 5.3); the MIMO version (section 5.5) is algorithm 'A'"
+            "plants only (section 5.3); the MIMO version (section 5.5) is variant 'A'"
         )
     r = lin.size
     if lin.full_degree:
@@ -380,6 +396,8 @@ def input_output(
     namer = Namer(set(lin.taken))
     law = tracking_law(lin, per_output, namer)
     zd_text, zd_record = _zero_dynamics_summary(nf)
+    consts = {s: exact_number(v) for s, v in model.constants}
+    z2 = tuple(sp.sympify(z).xreplace(consts) for z in (nf.z2 if nf is not None else ()))
     head = (
         f"Algorithm III (input-output, Theorem {'5.3.2' if alg == 'B' else '5.3.1'}"
         + (f", MIMO section 5.5, vector relative degree {lin.degrees}" if m > 1 else "")
@@ -396,6 +414,7 @@ def input_output(
             phat0_defaulted=phat0 is None,
             description=head,
             method=_METHOD,
+            zero_dynamics=z2,
             extra_options={"zero_dynamics": zd_record},
         )
     e, Yx, Yp, A1s = law.error, lin.Y_x, lin.Y_p, law.A1_symbolic
@@ -409,8 +428,7 @@ def input_output(
     if use_zdf:
         assert nf is not None and kz is not None
         A21, A22 = _linear_complement(lin, nf.z2)
-        consts = {s: exact_number(v) for s, v in model.constants}
-        Z2 = Matrix(list(nf.z2)).xreplace(consts)
+        Z2 = Matrix(list(z2))
         kz_syms = [namer(f"kz_{j}") for j in range(1, nz + 1)]
         zd = [namer(f"z2d_{j}") for j in range(1, nz + 1)]
         ez = Z2 - Matrix(zd)
@@ -443,36 +461,25 @@ def input_output(
             f"z2' = A21 zhat1 + A22 z2 with A21 = {A21.tolist()}, A22 = {A22.tolist()}; "
             f"Ac eigenvalues {', '.join(f'{z:.4g}' for z in eig)}."
         )
-    phat = Matrix(lin.estimates)
-    ptilde = Matrix(model.parameter_symbols) - phat
     a0s = namer("a0")
-    gi_syms = [[namer(f"Gammainv_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
-    Gi = Matrix(gi_syms)
-    Gi_num = np.linalg.inv(Gm)
-    Gi_num = (Gi_num + Gi_num.T) / 2
-    gamma_term, _ = parameter_energy(ptilde, Gi, Gm)
-    pi_syms = [[namer(f"Pinv_{i}_{j}") for j in range(1, N + 1)] for i in range(1, N + 1)]
-    Pinv = _symmetric(pi_syms)
-    Z = Pinv * Yp * Gi
-    PQP = (a0s + 1) * (Pinv * Pinv) + Z * (Yx.T * Yx) * Z.T
-    phat_dot = Gi * (Yx.T * (Pinv * e))
-    Pinv_dot = -(A1s.T * Pinv + Pinv * A1s + PQP)
-    rhs = Matrix([*phat_dot, *Pinv_dot, *extra_rhs])
-    V = (e.T * Pinv * e)[0] + gamma_term
-    P0inv = np.linalg.inv(P0m)
-    P0inv = (P0inv + P0inv.T) / 2
-    states = (*lin.estimates, *(s for row in pi_syms for s in row), *extra_states)
+    gi = gamma_inverse(namer, Gm)
+    Gi = gi.matrix
+    gamma_term, _ = parameter_energy(parameter_error(lin), Gi, Gm)
+    law_a = algorithm_one(namer, Matrix(e), Yx, A1s, Gi, theorem_3_4_1_Q1(a0s, Yx, Yp, Gi), P0m)
+    rhs = Matrix([*law_a.phat_dot, *law_a.P1_dot, *extra_rhs])
+    V = law_a.e_weight + gamma_term
+    states = (*lin.estimates, *law_a.P1_states, *extra_states)
     init = (
         *(float(v) for v in ph0),
-        *(float(v) for v in P0inv.ravel()),
+        *law_a.P1_init,
         *([0.0] * len(extra_states)),
     )
-    gain_syms = (*law.gain_symbols, *kz_syms, a0s, *(s for row in gi_syms for s in row))
+    gain_syms = (*law.gain_symbols, *kz_syms, a0s, *gi.symbols)
     gain_vals = (
         *law.gain_values,
         *([float(v) for v in kz] if kz is not None else []),
         float(a0v),
-        *(float(v) for v in Gi_num.ravel()),
+        *gi.values,
     )
     options: dict[str, Any] = {
         "gains": [k.tolist() for k in law.gains],
@@ -481,29 +488,30 @@ def input_output(
         "a0": float(a0v),
         "phat0": ph0.tolist(),
         "zero_dynamics_feedback": None if kz is None else kz.tolist(),
-        "algorithm": "A",
+        "variant": "A",
         "zero_dynamics": zd_record,
     }
-    return Design(
+    return Design.from_law(
+        law,
         method=_METHOD,
         plant=lin.model,
-        controller_states=tuple(states),
-        controller_init=tuple(init),
-        reference_symbols=law.reference_symbols,
-        reference_orders=law.reference_orders,
-        gain_symbols=tuple(gain_syms),
-        gain_values=tuple(gain_vals),
-        control=Matrix(control),
-        controller_rhs=rhs,
-        error=Matrix(e),
-        lyapunov=V,
-        guard=law.guard,
-        estimate_slice=(0, q),
+        control=control,
+        error=e,
         A1=A1num,
+        controller_states=states,
+        controller_init=init,
+        gain_symbols=gain_syms,
+        gain_values=gain_vals,
+        controller_rhs=rhs,
+        lyapunov=V,
+        estimate_slice=(0, q),
+        adaptation=Adaptation(matrix=Gi, metric="inverse"),
+        zero_dynamics=z2,
         options=options,
         description=(
-            head + " Algorithm A: phat' = Gamma^{-1} Z_x^T Pinv e, "
-            "V' = -e^T Pinv (a0 I + (I + D)(I + D)^T) Pinv e."
+            head + " Algorithm A: phat' = Gamma^{-1} Z_x^T P1^{-1} e (P1 the state; "
+            "P1^{-1} e by a symbolic LDL^T solve), "
+            "V' = -e^T Pinv (a0 I + (I + D)(I + D)^T) Pinv e, Pinv = P1^{-1}."
             + (
                 " u = S_hat^{-1} (v - alpha_hat) (5.5.4); the run stops (SINGULAR) where "
                 "det S_hat reaches guard_min."

@@ -46,19 +46,17 @@ k(x) contains u and (5.3.20) is implicit in u (as in :mod:`._pole_placement`).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-import sympy as sp
 
 from ..geometry import is_generically_zero
+from ._adaptation import algorithm_two
 from ._design import Design
-from ._law import Linearization, Namer, TrackingLaw, parameter_energy
-from ._mrac import _symmetric
+from ._law import Linearization, Namer, TrackingLaw
 from ._options import SynthesisError
-from ._reference_model import lyapunov_solution
 
 __all__ = ["algorithm_b", "check_matching"]
-
-Matrix = sp.ImmutableMatrix
 
 
 def check_matching(lin: Linearization, method: str) -> None:
@@ -76,17 +74,17 @@ def check_matching(lin: Linearization, method: str) -> None:
     if upper:
         i, j = upper[0]
         raise SynthesisError(
-            f"{method}: algorithm 'B' needs the extended matching condition for the "
+            f"{method}: variant 'B' needs the extended matching condition for the "
             f"{r}-dimensional error (only zhat1_{r} may depend on phat, Theorem 5.3.2); "
             f"for {model.name}, Z_p[{i + 1}, {j + 1}] = {Yp[i, j]} is not zero: use "
-            "algorithm 'A'"
+            "variant 'A'"
         )
     in_u = sorted(str(s) for s in Yx.free_symbols & set(model.inputs))
     if in_u:
         raise SynthesisError(
             f"{method}: Z_x of {model.name} depends on the input ({', '.join(in_u)}: g "
             "depends on p), so k(x) of (5.3.23) contains u and (5.3.20) is implicit in u; "
-            "adaptrack does not solve that case: use algorithm 'A'"
+            "adaptrack does not solve that case: use variant 'A'"
         )
 
 
@@ -101,62 +99,32 @@ def algorithm_b(
     phat0_defaulted: bool,
     description: str,
     method: str,
-    extra_options: dict | None = None,
+    zero_dynamics: tuple[Any, ...] = (),
+    extra_options: dict[str, Any] | None = None,
 ) -> Design:
     """The Design of Algorithm B (module doc) from the shared linearizing law."""
-    model = lin.model
-    r, q = lin.size, len(lin.estimates)
-    A2 = law.A1
-    P2_num = lyapunov_solution(A2, Q2)
-    e, Yx, Yp = law.error, lin.Y_x, lin.Y_p
-    ptilde = Matrix(model.parameter_symbols) - Matrix(lin.estimates)
-    gi_syms = [[namer(f"Gammainv_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
-    Gi = Matrix(gi_syms)
-    p_syms = [
-        [namer(f"P2_{i}_{j}") if j >= i else None for j in range(1, r + 1)] for i in range(1, r + 1)
-    ]
-    P2 = _symmetric(p_syms)
-    Gi_num = np.linalg.inv(Gamma)
-    Gi_num = (Gi_num + Gi_num.T) / 2
-    # k_j(x) = a2_j + (D P2)_(r, j), D_(r, .) = Z_p[r, :] Gamma^{-1} Z_x^T      (5.3.23)
-    DP2_last = Yp[r - 1, :] * Gi * Yx.T * P2
-    k_syms = law.gain_symbols
-    control = law.control.xreplace({k: k + DP2_last[0, j] for j, k in enumerate(k_syms)})
-    rhs = Gi * (Yx.T * (P2 * e))
-    gamma_term, gamma_note = parameter_energy(ptilde, Gi, Gamma)
-    V = (e.T * P2 * e)[0] + gamma_term
-    gain_syms = [
-        *k_syms,
-        *(s for row in gi_syms for s in row),
-        *(p_syms[i][j] for i in range(r) for j in range(i, r)),
-    ]
-    gain_vals = [
-        *law.gain_values,
-        *(float(v) for v in Gi_num.ravel()),
-        *(float(P2_num[i, j]) for i in range(r) for j in range(i, r)),
-    ]
-    return Design(
+    q = len(lin.estimates)
+    alg = algorithm_two(lin, law, namer, Gamma, Q2)
+    return Design.from_law(
+        law,
         method=method,
-        plant=model,
+        plant=lin.model,
+        control=alg.control,
         controller_states=tuple(lin.estimates),
         controller_init=tuple(float(v) for v in phat0),
-        reference_symbols=law.reference_symbols,
-        reference_orders=law.reference_orders,
-        gain_symbols=tuple(gain_syms),
-        gain_values=tuple(gain_vals),
-        control=Matrix(control),
-        controller_rhs=Matrix(rhs),
-        error=e,
-        lyapunov=V,
-        guard=law.guard,
+        gain_symbols=alg.gain_symbols,
+        gain_values=alg.gain_values,
+        controller_rhs=alg.phat_dot,
+        lyapunov=alg.lyapunov,
         estimate_slice=(0, q),
-        A1=A2,
+        adaptation=alg.adaptation,
+        zero_dynamics=zero_dynamics,
         options={
-            "algorithm": "B",
+            "variant": "B",
             "gains": [k.tolist() for k in law.gains],  # A2's last row
             "Gamma": Gamma.tolist(),
             "Q2": Q2.tolist(),
-            "P2": P2_num.tolist(),
+            "P2": alg.P2.tolist(),
             "phat0": phat0.tolist(),
             "zero_dynamics_feedback": None,
             **(extra_options or {}),
@@ -165,7 +133,7 @@ def algorithm_b(
             description + " Algorithm B (Theorem 5.3.2): k_j(x) = a2_j + (D P2)_(r,j), "
             "phat' = Gamma^{-1} Z_x^T P2 e, e' = A2 e + Z_x ptilde, V' = -e^T Q2 e. "
             "P2 depends on A2 and Q2: re-solve it when they change."
-            + gamma_note
+            + alg.gamma_note
             + (" phat0 defaulted to the true values." if phat0_defaulted else "")
         ),
     )

@@ -61,14 +61,21 @@ per output, A1 block diagonal, Y_x with ``sum_j psi0_j u_j``; the same law.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeAlias
 
-import numpy as np
 import sympy as sp
 
 from ..geometry import Analysis, is_generically_zero
 from ..model import Plant
-from ._design import Design
+from ._adaptation import (
+    algorithm_one,
+    gain_matrix,
+    gamma_inverse,
+    parameter_error,
+    require_parameters,
+    theorem_3_4_1_Q1,
+)
+from ._design import Adaptation, Design
 from ._law import Namer, gains_for, linearization, parameter_energy, tracking_law
 from ._options import (
     SynthesisError,
@@ -80,54 +87,31 @@ from ._options import (
 )
 from ._reference_model import lyapunov_solution
 
-__all__ = ["VARIANTS", "mrac"]
+__all__ = ["OPTIONS", "VARIANTS", "mrac"]
 
 VARIANTS = ("theorem_3_4_1", "corollary_3_4_1", "corollary_3_4_2", "theorem_3_6_1")
-_ALLOWED = (
-    "poles",
-    "coefficients",
-    "gains",
-    "Gamma",
-    "P0",
-    "a0",
-    "Q",
-    "phat0",
-    "variant",
-    "analysis",
-)
+#: the options mrac takes (besides ``analysis``)
+OPTIONS = ("poles", "coefficients", "gains", "Gamma", "P0", "a0", "Q", "phat0", "variant")
 
-Matrix = sp.ImmutableMatrix
-
-
-def _symmetric(syms: list[list[sp.Symbol]]) -> Matrix:
-    """The symmetric matrix that reads only the upper triangle of ``syms``."""
-    n = len(syms)
-    return Matrix(n, n, lambda i, j: syms[min(i, j)][max(i, j)])
-
-
-def _spd_solve(P: Matrix, b: Matrix) -> Matrix:
-    """``P^{-1} b`` for a symmetric positive definite matrix of symbols, as expressions.
-
-    The LDL^T solve is done on placeholder right-hand sides and the entries of b
-    substituted afterwards, so the (possibly large) entries of b are not copied
-    through the elimination.
-    """
-    n = P.shape[0]
-    z = sp.symbols(f"_rhs0:{n}", real=True)
-    w = sp.Matrix(P).LDLsolve(sp.Matrix(z))
-    return Matrix(w.xreplace(dict(zip(z, b, strict=True))))
+Matrix: TypeAlias = sp.ImmutableMatrix
 
 
 def _validate(
-    model: Plant, variant: Any, Gamma: Any, P0: Any, a0: Any, Q: Any, phat0: Any, unknown: dict
-) -> tuple[list[str], dict]:
-    problems = check_unknown("mrac", unknown, _ALLOWED)
-    n, q = model.n_states, model.n_parameters
+    model: Plant,
+    variant: Any,
+    Gamma: Any,
+    P0: Any,
+    a0: Any,
+    Q: Any,
+    phat0: Any,
+    unknown: dict[str, Any],
+) -> tuple[list[str], dict[str, Any]]:
+    problems = check_unknown("mrac", unknown, (*OPTIONS, "analysis"))
+    n = model.n_states
     out: dict[str, Any] = {}
     if variant not in VARIANTS:
         problems.append(f"unknown variant {variant!r} (allowed: {', '.join(VARIANTS)})")
-    if q == 0:
-        problems.append("the plant has no unknown parameters; nothing to adapt: use exact()")
+    require_parameters(model, problems)
     if variant == "corollary_3_4_2":
         for name, value in (("P0", P0), ("a0", a0)):
             if value is not None:
@@ -258,25 +242,13 @@ def mrac(
     namer = Namer(set(lin.taken))
     law = tracking_law(lin, per_output, namer)
     e, Yx, Yp, A1 = law.error, lin.Y_x, lin.Y_p, law.A1_symbolic
-    phat = Matrix(lin.estimates)
-    ptilde = Matrix(model.parameter_symbols) - phat
     a0_sym = None if variant == "corollary_3_4_2" else namer("a0")
-    gi_syms = [[namer(f"Gammainv_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
-    Gi = Matrix(gi_syms)
     Gamma_num = opt["Gamma"]
-    Gi_num = np.linalg.inv(Gamma_num)
-    Gi_num = (Gi_num + Gi_num.T) / 2
-    gamma_term, gamma_note = parameter_energy(ptilde, Gi, Gamma_num)
-    gain_syms = [
-        *law.gain_symbols,
-        *([a0_sym] if a0_sym is not None else []),
-        *(s for row in gi_syms for s in row),
-    ]
-    gain_vals = [
-        *law.gain_values,
-        *([opt["a0"]] if a0_sym is not None else []),
-        *(float(v) for v in Gi_num.ravel()),
-    ]
+    gi = gamma_inverse(namer, Gamma_num)
+    Gi = gi.matrix
+    gamma_term, gamma_note = parameter_energy(parameter_error(lin), Gi, Gamma_num)
+    gain_syms = [*law.gain_symbols, *([a0_sym] if a0_sym is not None else []), *gi.symbols]
+    gain_vals = [*law.gain_values, *([opt["a0"]] if a0_sym is not None else []), *gi.values]
     options: dict[str, Any] = {
         "variant": variant,
         "gains": [k.tolist() for k in law.gains],
@@ -285,16 +257,11 @@ def mrac(
     }
 
     if variant == "corollary_3_4_2":
-        P_num = lyapunov_solution(law.A1, opt["Q"])
-        p_syms = [
-            [namer(f"P_{i}_{j}") if j >= i else None for j in range(1, n + 1)]
-            for i in range(1, n + 1)
-        ]
-        P = _symmetric(p_syms)
-        gain_syms += [p_syms[i][j] for i in range(n) for j in range(i, n)]
-        gain_vals += [float(P_num[i, j]) for i in range(n) for j in range(i, n)]
-        rhs = Gi * (Yx.T * (P * e))
-        V = (e.T * P * e)[0] + gamma_term
+        p = gain_matrix(namer, "P", lyapunov_solution(law.A1, opt["Q"]), upper=True)
+        gain_syms += p.symbols
+        gain_vals += p.values
+        rhs = Gi * (Yx.T * (p.matrix * e))
+        V = (e.T * p.matrix * e)[0] + gamma_term
         states, init = tuple(lin.estimates), tuple(float(v) for v in opt["phat0"])
         options["Q"] = opt["Q"].tolist()
         text = (
@@ -302,9 +269,7 @@ def mrac(
             "V' = -e^T Q e. P depends on the gains: re-solve it when k changes."
         )
     else:
-        p1_syms = [[namer(f"P1_{i}_{j}") for j in range(1, n + 1)] for i in range(1, n + 1)]
-        P1 = _symmetric(p1_syms)
-        a0e = a0_sym
+        assert a0_sym is not None
         if variant == "theorem_3_6_1":
             # ||D + D^T||_F^2 = 2 tr(D D^T) + 2 tr(D^2), with D = Y_p Gi Y_x^T written
             # through q x q products: tr(D D^T) = tr(Y_p^T Y_p Gi Y_x^T Y_x Gi^T),
@@ -313,49 +278,40 @@ def mrac(
             frob2 = (
                 2 * ((Yp.T * Yp) * Gi * (Yx.T * Yx) * Gi.T).trace() + 2 * (C * Gi * C * Gi).trace()
             )
-            s = a0e + sp.sqrt(frob2)
-            Q1 = s * sp.eye(n)
+            s = a0_sym + sp.sqrt(frob2)
+            Q1 = Matrix(s * sp.eye(n))
             text = (
                 "Theorem 3.6.1 with Q1 = s I, s = a0 + ||D + D^T||_F: "
                 "V' = -e^T Pinv (s I + D + D^T) Pinv e <= -a0 |Pinv e|^2."
             )
         elif variant == "corollary_3_4_1":
-            Q1 = (a0e + 1) * sp.eye(n)
+            Q1 = Matrix((a0_sym + 1) * sp.eye(n))
             text = "Corollary 3.4.1 (Y_p = 0): Q1 = (a0 + 1) I, V' = -(a0 + 1) |Pinv e|^2."
         else:
-            # D D^T = Y_p Gi (Y_x^T Y_x) Gi^T Y_p^T: q x q products, not n x n ones
-            Yg = Yp * Gi
-            Q1 = (a0e + 1) * sp.eye(n) + Yg * (Yx.T * Yx) * Yg.T
+            Q1 = theorem_3_4_1_Q1(a0_sym, Yx, Yp, Gi)
             text = (
                 "Theorem 3.4.1: Q1 = (a0 + 1) I + D D^T, "
                 "V' = -e^T Pinv (a0 I + (I + D)(I + D)^T) Pinv e <= 0."
             )
-        w = _spd_solve(P1, e)
-        phat_dot = Gi * (Yx.T * w)
-        P1_dot = P1 * A1.T + A1 * P1 + Q1
-        rhs = Matrix([*phat_dot, *P1_dot])
-        V = (e.T * w)[0] + gamma_term
-        P0 = (opt["P0"] + opt["P0"].T) / 2
-        states = (*lin.estimates, *(s for row in p1_syms for s in row))
-        init = (*(float(v) for v in opt["phat0"]), *(float(v) for v in P0.ravel()))
+        alg = algorithm_one(namer, e, Yx, A1, Gi, Q1, opt["P0"])
+        rhs = Matrix([*alg.phat_dot, *alg.P1_dot])
+        V = alg.e_weight + gamma_term
+        states = (*lin.estimates, *alg.P1_states)
+        init = (*(float(v) for v in opt["phat0"]), *alg.P1_init)
         options.update(P0=opt["P0"].tolist(), a0=opt["a0"])
     default_phat = " phat0 defaulted to the true values." if phat0 is None else ""
-    return Design(
+    return Design.from_law(
+        law,
         method="mrac",
         plant=lin.model,
         controller_states=tuple(states),
         controller_init=tuple(init),
-        reference_symbols=law.reference_symbols,
-        reference_orders=law.reference_orders,
         gain_symbols=tuple(gain_syms),
         gain_values=tuple(gain_vals),
-        control=law.control,
         controller_rhs=Matrix(rhs),
-        error=e,
         lyapunov=V,
-        guard=law.guard,
         estimate_slice=(0, q),
-        A1=law.A1,
+        adaptation=Adaptation(matrix=Gi, metric="inverse"),
         options=options,
         description=(
             "Algorithm I (state-space MRAC), phat' = Gamma^{-1} Y_x^T P1^{-1} e "

@@ -22,9 +22,10 @@ from ._design import Design
 from ._law import Namer, degree_note, gains_for, linearization, tracking_law
 from ._options import OptionsError, check_unknown, finite_vector, raise_problems
 
-__all__ = ["nonadaptive"]
+__all__ = ["OPTIONS", "nonadaptive"]
 
-_ALLOWED = ("phat", "poles", "coefficients", "gains", "analysis")
+#: the options nonadaptive takes (besides ``analysis``)
+OPTIONS = ("phat", "poles", "coefficients", "gains")
 
 
 def nonadaptive(
@@ -74,7 +75,7 @@ def nonadaptive(
     >>> [str(s) for s in d.gain_symbols], d.gain_values[4:]
     (['k_1', 'k_2', 'k_3', 'k_4', 'p1_hat', 'p2_hat'], (12.0, 2.0))
     """
-    problems = check_unknown("nonadaptive", unknown, _ALLOWED)
+    problems = check_unknown("nonadaptive", unknown, (*OPTIONS, "analysis"))
     model = plant.design_model() if isinstance(plant, Plant) else None
     values = None
     if phat is None:
@@ -83,6 +84,7 @@ def nonadaptive(
         values = finite_vector("phat", phat, model.parameter_symbols, problems)
     raise_problems(problems, "nonadaptive")
     lin = linearization(plant, analysis, "nonadaptive")
+    assert values is not None  # phat was given and checked against the Plant above
     if not lin.estimates:
         raise OptionsError(
             "the plant has no unknown parameters: nonadaptive is exact(); use exact()",
@@ -90,22 +92,17 @@ def nonadaptive(
         )
     per_output = gains_for(lin, "nonadaptive", poles=poles, coefficients=coefficients, gains=gains)
     law = tracking_law(lin, per_output, Namer(set(lin.taken)))
-    return Design(
+    return Design.from_law(
+        law,
         method="nonadaptive",
         plant=lin.model,
         controller_states=(),
         controller_init=(),
-        reference_symbols=law.reference_symbols,
-        reference_orders=law.reference_orders,
         gain_symbols=(*law.gain_symbols, *lin.estimates),
         gain_values=(*law.gain_values, *(float(v) for v in values)),
-        control=law.control,
         controller_rhs=sp.ImmutableMatrix.zeros(0, 1),
-        error=law.error,
         lyapunov=None,
-        guard=law.guard,
         estimate_slice=(0, 0),
-        A1=law.A1,
         options={"gains": [k.tolist() for k in law.gains], "phat": values.tolist()},
         description=(
             "Certainty-equivalence linearizing control (3.3.11) with fixed estimates "

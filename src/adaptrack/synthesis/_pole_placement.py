@@ -74,16 +74,16 @@ must agree, S non-singular), so plants with unknown parameters pass it only with
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 import sympy as sp
 
 from ..geometry import Analysis, is_generically_zero
 from ..model import Plant
+from ._adaptation import algorithm_two, require_parameters
 from ._design import Design
-from ._law import Namer, gains_for, linearization, parameter_energy, tracking_law
-from ._mrac import _symmetric
+from ._law import Namer, gains_for, linearization, tracking_law
 from ._options import (
     SynthesisError,
     adaptation_options,
@@ -91,23 +91,23 @@ from ._options import (
     raise_problems,
     spd_matrix,
 )
-from ._reference_model import lyapunov_solution
 
-__all__ = ["pole_placement"]
+__all__ = ["OPTIONS", "pole_placement"]
 
 _METHOD = "pole_placement"
-_ALLOWED = ("poles", "coefficients", "gains", "Gamma", "Q2", "phat0", "analysis")
+#: the options pole_placement takes (besides ``analysis``)
+OPTIONS = ("poles", "coefficients", "gains", "Gamma", "Q2", "phat0")
 
-Matrix = sp.ImmutableMatrix
+Matrix: TypeAlias = sp.ImmutableMatrix
 
 
-def _validate(model: Plant, Gamma: Any, Q2: Any, phat0: Any, unknown: dict) -> tuple[list, dict]:
-    problems = check_unknown(_METHOD, unknown, _ALLOWED)
-    n, q = model.n_states, model.n_parameters
+def _validate(
+    model: Plant, Gamma: Any, Q2: Any, phat0: Any, unknown: dict[str, Any]
+) -> tuple[list[str], dict[str, Any]]:
+    problems = check_unknown(_METHOD, unknown, (*OPTIONS, "analysis"))
     out: dict[str, Any] = {}
-    if q == 0:
-        problems.append("the plant has no unknown parameters; nothing to adapt: use exact()")
-    out["Q2"] = spd_matrix("Q2", 1.0 if Q2 is None else Q2, n, problems)
+    require_parameters(model, problems)
+    out["Q2"] = spd_matrix("Q2", 1.0 if Q2 is None else Q2, model.n_states, problems)
     out.update(adaptation_options(Gamma, phat0, model, problems))
     return problems, out
 
@@ -235,76 +235,27 @@ def pole_placement(
     per_output = gains_for(lin, _METHOD, poles=poles, coefficients=coefficients, gains=gains)
     namer = Namer(set(lin.taken))
     law = tracking_law(lin, per_output, namer)
-    A2 = law.A1
-    P2_num = lyapunov_solution(A2, opt["Q2"])
-    e = law.error
-    phat = Matrix(lin.estimates)
-    ptilde = Matrix(model.parameter_symbols) - phat
-
-    gi_syms = [[namer(f"Gammainv_{i}_{j}") for j in range(1, q + 1)] for i in range(1, q + 1)]
-    Gi = Matrix(gi_syms)
-    p_syms = [
-        [namer(f"P2_{i}_{j}") if j >= i else None for j in range(1, n + 1)] for i in range(1, n + 1)
-    ]
-    P2 = _symmetric(p_syms)
     Gamma_num = opt["Gamma"]
-    Gi_num = np.linalg.inv(Gamma_num)
-    Gi_num = (Gi_num + Gi_num.T) / 2
-
-    # K_i,j(x) = A2[l_i, j] + (D P2)[l_i, j], D[l_i, .] = Y_p[l_i, :] Gamma^{-1} Y_x^T
-    # (4.2.13) with erratum 9; (M2) for two outputs. The own-block part enters through
-    # the gain symbols (v_i = top_i + sum_j k_i,j e_j); the cross-block part (two outputs
-    # only) is added to the top reference symbol y_d,i^(r_i), which appears only in v_i.
-    k_syms = law.gain_symbols
-    DP2 = Yp.extract(last, list(range(q))) * Gi * Yx.T * P2
-    repl: dict[sp.Symbol, sp.Expr] = {}
-    start = 0
-    for i, r in enumerate(lin.degrees):
-        block = range(start, start + r)
-        for j in block:
-            repl[k_syms[j]] = k_syms[j] + DP2[i, j]
-        cross = sum((DP2[i, j] * e[j] for j in range(n) if j not in block), sp.S.Zero)
-        if cross != 0:
-            top = law.reference_symbols[start + i + r]  # y_d,i^(r_i): r_i + 1 symbols each
-            repl[top] = top + cross
-        start += r
-    control = law.control.xreplace(repl)
-    rhs = Gi * (Yx.T * (P2 * e))
-    gamma_term, gamma_note = parameter_energy(ptilde, Gi, Gamma_num)
-    V = (e.T * P2 * e)[0] + gamma_term
-
-    gain_syms = [
-        *k_syms,
-        *(s for row in gi_syms for s in row),
-        *(p_syms[i][j] for i in range(n) for j in range(i, n)),
-    ]
-    gain_vals = [
-        *law.gain_values,
-        *(float(v) for v in Gi_num.ravel()),
-        *(float(P2_num[i, j]) for i in range(n) for j in range(i, n)),
-    ]
+    alg = algorithm_two(lin, law, namer, Gamma_num, opt["Q2"])
     default_phat = " phat0 defaulted to the true values." if phat0 is None else ""
-    return Design(
+    return Design.from_law(
+        law,
         method=_METHOD,
         plant=lin.model,
+        control=alg.control,
         controller_states=tuple(lin.estimates),
         controller_init=tuple(float(v) for v in opt["phat0"]),
-        reference_symbols=law.reference_symbols,
-        reference_orders=law.reference_orders,
-        gain_symbols=tuple(gain_syms),
-        gain_values=tuple(gain_vals),
-        control=Matrix(control),
-        controller_rhs=Matrix(rhs),
-        error=e,
-        lyapunov=V,
-        guard=law.guard,
+        gain_symbols=alg.gain_symbols,
+        gain_values=alg.gain_values,
+        controller_rhs=alg.phat_dot,
+        lyapunov=alg.lyapunov,
         estimate_slice=(0, q),
-        A1=A2,
+        adaptation=alg.adaptation,
         options={
             "gains": [k.tolist() for k in law.gains],  # A2's last row
             "Gamma": Gamma_num.tolist(),
             "Q2": opt["Q2"].tolist(),
-            "P2": P2_num.tolist(),
+            "P2": alg.P2.tolist(),
             "phat0": opt["phat0"].tolist(),
         },
         description=(
@@ -318,7 +269,7 @@ def pole_placement(
             )
             + "phat' = Gamma^{-1} Y_x^T P2 e, e' = A2 e + Y_x ptilde, "
             "V' = -e^T Q2 e. P2 depends on A2 and Q2: re-solve it when they change."
-            + gamma_note
+            + alg.gamma_note
             + default_phat
         ),
     )

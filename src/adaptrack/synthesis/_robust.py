@@ -95,34 +95,30 @@ import inspect
 import math
 import re
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 import sympy as sp
 
 from ..geometry import is_generically_zero
 from ._design import Design
-from ._options import OptionsError, SynthesisError, check_unknown, raise_problems
+from ._options import (
+    OptionsError,
+    SynthesisError,
+    check_unknown,
+    positive_scalar,
+    raise_problems,
+)
 
 __all__ = ["MODIFICATION_OPTIONS", "modify", "with_modifications"]
 
 #: the keyword options :func:`with_modifications` adds
 MODIFICATION_OPTIONS = ("projection", "sigma", "dead_zone")
-#: method -> (name stem of the adaptation-matrix symbols W, text of the metric of V)
-_METRIC = {
-    "mrac": ("Gammainv", "W = Gamma^-1, V has ptilde^T Gamma ptilde"),
-    "pole_placement": ("Gammainv", "W = Gamma^-1, V has ptilde^T Gamma ptilde"),
-    "input_output": ("Gammainv", "W = Gamma^-1, V has ptilde^T Gamma ptilde"),
-    "augmented_error": ("Gamma", "W = Gamma, V has ptilde^T Gamma^-1 ptilde"),
-}
-#: methods whose filters take phat' as an input (eta' = A1 eta + Y_p phat'): those rows
-#: are rewritten with the modified phat', so (R.2) does not arise
-_ETA_FILTER = {"augmented_error": re.compile(r"^eta_\d+_*$")}
 _DEFAULT_LAYER = 0.1
 _BOX_KEYS = ("lower", "upper", "epsilon")
 _BALL_KEYS = ("center", "radius", "epsilon")
 
-Matrix = sp.ImmutableMatrix
+Matrix: TypeAlias = sp.ImmutableMatrix
 
 
 # ------------------------------------------------------------------ option parsing
@@ -189,8 +185,8 @@ def _projection(value: Any, params: list[str], problems: list[str]) -> dict | No
             _vector("projection.center", value["center"], params, problems),
             problems,
         )
-        radius = _positive("projection.radius", value["radius"], problems)
-        eps = _positive(
+        radius = positive_scalar("projection.radius", value["radius"], problems)
+        eps = positive_scalar(
             "projection.epsilon", value.get("epsilon", _DEFAULT_LAYER * (radius or 1.0)), problems
         )
         if center is None or radius is None or eps is None:
@@ -238,18 +234,6 @@ def _projection(value: Any, params: list[str], problems: list[str]) -> dict | No
     return {"kind": "box", "lower": lower, "upper": upper, "epsilon": eps}
 
 
-def _positive(name: str, value: Any, problems: list[str]) -> float | None:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        problems.append(f"{name} must be a positive number; got {value!r}")
-        return None
-    if not math.isfinite(v) or v <= 0:
-        problems.append(f"{name} must be a positive number; got {v:.6g}")
-        return None
-    return v
-
-
 def _sigma(value: Any, params: list[str], problems: list[str]) -> dict | None:
     center = None
     if isinstance(value, Mapping) and "sigma" in value:
@@ -282,7 +266,7 @@ def _dead_zone(value: Any, problems: list[str]) -> dict | None:
             )
             return None
         value = value["e0"]
-    e0 = _positive("dead_zone", value, problems)
+    e0 = positive_scalar("dead_zone", value, problems)
     return None if e0 is None else {"e0": e0}
 
 
@@ -310,29 +294,17 @@ def parse_modifications(
 
 # ------------------------------------------------------------------ the transform
 def _adaptation_matrix(design: Design) -> tuple[Matrix, np.ndarray, str]:
-    """W (symbolic, from the design's runtime gains), its numeric value, and the metric text."""
-    if design.method not in _METRIC:
+    """W (the design's runtime symbols), its numeric value, and the metric text."""
+    a = design.adaptation
+    if a is None:
         raise SynthesisError(
-            f"robust modifications apply to the adaptive methods {sorted(_METRIC)}; "
-            f"got a {design.method!r} design"
+            "robust modifications apply to the adaptive methods (a Design with an "
+            f"adaptation law: mrac, pole_placement, input_output, augmented_error); got a "
+            f"{design.method!r} design"
         )
-    stem, text = _METRIC[design.method]
-    lo, hi = design.estimate_slice
-    q = hi - lo
-    pattern = re.compile(rf"^{stem}_(\d+)_(\d+)_*$")
-    found: dict[tuple[int, int], tuple[sp.Symbol, float]] = {}
-    for s, v in zip(design.gain_symbols, design.gain_values, strict=True):
-        m = pattern.match(str(s))
-        if m:
-            found[(int(m.group(1)) - 1, int(m.group(2)) - 1)] = (s, float(v))
-    if set(found) != {(i, j) for i in range(q) for j in range(q)}:
-        raise SynthesisError(
-            f"{design.method}: could not find the {q} x {q} adaptation matrix {stem}_i_j among "
-            "the design's gain symbols; robust modifications need it"
-        )
-    W = Matrix(q, q, lambda i, j: found[(i, j)][0])
-    W_num = np.array([[found[(i, j)][1] for j in range(q)] for i in range(q)])
-    return W, W_num, text
+    value = dict(zip(design.gain_symbols, design.gain_values, strict=True))
+    W_num = np.array([[float(value[s]) for s in a.matrix.row(i)] for i in range(a.matrix.rows)])
+    return Matrix(a.matrix), W_num, a.text
 
 
 def _clip01(z: sp.Expr) -> sp.Expr:
@@ -411,7 +383,7 @@ def _lyapunov_record(
                 "the plant's true p lies outside the projection set, so the "
                 "convexity argument does not apply"
             )
-    if design.method not in _ETA_FILTER:
+    if not design.adaptation or not design.adaptation.rate_filter:
         cols, everything = _directions(
             {k: v for k, v in mods.items() if k != "dead_zone"},
             q,
@@ -442,7 +414,7 @@ def _lyapunov_record(
         rate_bound = float(np.sum(sig["sigma"] * (p_true - center) ** 2))
     dz = mods.get("dead_zone")
     check_outside = None
-    if dz is not None and design.method not in _ETA_FILTER:
+    if dz is not None and not (design.adaptation and design.adaptation.rate_filter):
         check_outside = 2.0 * dz["e0"]
     return {
         "form": form,
@@ -539,9 +511,8 @@ def modify(design: Design, **options: Any) -> Design:
     rows = list(design.controller_rhs)
     rows[lo:hi] = list(rate)
     J = e.jacobian(list(phat))
-    if design.method in _ETA_FILTER:
-        pattern = _ETA_FILTER[design.method]
-        eta_rows = [k for k, s in enumerate(design.controller_states) if pattern.match(str(s))]
+    eta_rows = design.adaptation.rate_filter if design.adaptation else ()
+    if eta_rows:
         if len(eta_rows) != e.rows:
             raise SynthesisError(
                 f"{design.method}: expected {e.rows} eta filter states, found {len(eta_rows)}"
