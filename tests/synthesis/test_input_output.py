@@ -110,9 +110,7 @@ def test_lyapunov_decreases_as_derived(plant, analysis, which):
         D = Yp * Gi @ Yx.T
         P1 = np.linalg.inv(Pinv)
         P1dot = P1 @ Ac.T + Ac @ P1 + (a0 + 1) * np.eye(N) + D @ D.T  # (5.3.12d)-(5.3.12e)
-        assert close(
-            out["cdot"][1 : 1 + N * N].reshape(N, N), P1dot, scale=np.abs(P1dot).max() + 1
-        )
+        assert close(out["cdot"][1 : 1 + N * N].reshape(N, N), P1dot, scale=np.abs(P1dot).max() + 1)
         if N == 3:  # reference filter z2d' = A21 Y_d + A22 z2d
             assert close(out["cdot"][-1], r[0] - 4 * z2d[0], scale=1)
         assert close(out["V"], E @ Pinv @ E + Gamma * ptilde @ ptilde, scale=abs(out["V"]))

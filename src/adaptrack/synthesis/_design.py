@@ -291,11 +291,13 @@ def _layout_problems(d: Design) -> list[str]:
             f"reference_symbols has {len(d.reference_symbols)} symbols; reference_orders "
             f"{tuple(d.reference_orders)} need {n_ref}"
         )
-    for name in ("control", "controller_rhs", "error"):
-        if not isinstance(getattr(d, name), sp.MatrixBase):
-            out.append(f"{name} must be a SymPy matrix; got {type(getattr(d, name)).__name__}")
-    if out:
-        return out
+    not_matrices = [
+        f"{name} must be a SymPy matrix; got {type(getattr(d, name)).__name__}"
+        for name in ("control", "controller_rhs", "error")
+        if not isinstance(getattr(d, name), sp.MatrixBase)
+    ]
+    if not_matrices:
+        return out + not_matrices
     m = len(d.plant.inputs)
     if d.control.shape != (m, 1):
         out.append(f"control has shape {d.control.shape}; the plant has {m} inputs (m x 1)")
