@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from adaptrack.synthesis import (
     TIME,
@@ -130,3 +132,49 @@ def test_regulation_is_constant_zero():
     ref = constant(0)
     assert ref.vector(3) == sp.ImmutableMatrix([0, 0, 0, 0])
     assert np.array_equal(ref.evaluate(np.array([0.0, 1.0]), 1), np.zeros((2, 2)))
+
+
+# ---------------------------------------------------------------- polynomial: the fast path
+_COEFFICIENT = st.one_of(
+    st.integers(-3, 3),
+    st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False),
+    st.fractions(max_denominator=9).map(lambda f: sp.Rational(f.numerator, f.denominator)),
+)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(coeffs=st.lists(_COEFFICIENT, min_size=1, max_size=7))
+def test_polynomial_derivatives_are_sympys(coeffs):
+    # the coefficient-vector derivative builds the very expression SymPy's term-by-term
+    # sum and diff build (structurally: srepr), so every later step sees the same tree
+    expr = sum(sp.sympify(c, strict=True) * t**i for i, c in enumerate(coeffs))
+    ref = polynomial(coeffs)
+    assert sp.srepr(ref.expressions[0]) == sp.srepr(expr)
+    for d in ref.derivatives(len(coeffs) + 1)[1:]:
+        expr = sp.diff(expr, t)
+        assert sp.srepr(d) == sp.srepr(expr)
+
+
+def test_polynomial_of_a_thousand_coefficients():
+    # 1,000 coefficients: y_d(0.5) and its first derivative against numpy's polynomial
+    # evaluation of the same floats (Horner's rule: a different summation order, so
+    # agreement to a few ulp of the largest term, ~1e-12 relative here)
+    rng = np.random.default_rng(16)
+    c = rng.uniform(-1, 1, 1000) / np.arange(1, 1001)
+    ref = polynomial(c.tolist())
+    y0, y1 = ref.derivatives(1)
+    assert len(y0.args) == 1000 and len(y1.args) == 999
+    y = ref.evaluate(0.5, 1)
+    want = [
+        np.polynomial.polynomial.polyval(0.5, np.polynomial.polynomial.polyder(c, m))
+        for m in (0, 1)
+    ]
+    np.testing.assert_allclose(y, want, rtol=NUM_RTOL, atol=NUM_RTOL)
+
+
+def test_sum_of_sinusoids_is_the_sum_of_its_terms():
+    comps = [(0.5, 1.0), (0.25, 3.0, 0.2), (2, 5)]
+    expr = 1 + sum(
+        sp.sympify(c[0]) * sp.sin(sp.sympify(c[1]) * t + (c[2] if len(c) > 2 else 0)) for c in comps
+    )
+    assert sp.srepr(sum_of_sinusoids(comps, offset=1).expressions[0]) == sp.srepr(sp.sympify(expr))

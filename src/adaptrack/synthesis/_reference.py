@@ -22,12 +22,14 @@ Examples
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import sympy as sp
+from sympy.core.add import _addsort
 
 from ._options import OptionsError
 
@@ -161,7 +163,7 @@ class Reference:
             raise OptionsError(f"order must be a non-negative integer; got {order!r}")
         out = [self.expressions[output]]
         for _ in range(int(order)):
-            out.append(sp.diff(out[-1], TIME))
+            out.append(_derivative(out[-1]))
         return out
 
     def _orders(self, orders: int | Sequence[int]) -> tuple[int, ...]:
@@ -233,6 +235,71 @@ class Reference:
         return self.function_of(orders)(t)
 
 
+@functools.cache
+def _power(k: int) -> sp.Expr:
+    """``TIME**k``, one object per k: SymPy's own cache holds 1,000 entries, and a new
+    Pow object re-derives its assumptions (about 0.5 ms each), so a polynomial of
+    degree ~1,000 would rebuild every power at every derivative."""
+    return TIME**k
+
+
+def _monomial(term: sp.Expr) -> tuple[sp.Expr, int] | None:
+    """``(c, k)`` when ``term`` is ``c * TIME**k`` with a number c (k >= 0), else None."""
+    coeff, rest = term.as_coeff_Mul()
+    if rest == 1:
+        return coeff, 0
+    if rest == TIME:
+        return coeff, 1
+    if rest.is_Pow and rest.base == TIME and rest.exp.is_Integer and rest.exp > 1:
+        return coeff, int(rest.exp)
+    return None
+
+
+def _sum_of_monomials(pairs: Sequence[tuple[sp.Expr, int]]) -> sp.Expr:
+    """``sum c t^k`` for numbers c and distinct k, as the canonical Add SymPy would build.
+
+    Built from its parts: ``Mul(c, t^k)`` and ``Add(...)`` evaluated one term at a time
+    re-derive the assumptions of every new object (about 1.4 ms a term), so a 1,000-term
+    polynomial took tens of seconds. The parts are those evaluation would give: no zero
+    terms, ``1 t^k`` is ``t^k``, the constant first and the other terms in SymPy's
+    canonical order (``_addsort``); tests/synthesis/test_reference.py compares the result
+    with ``diff`` structurally (``srepr``).
+    """
+    constant: sp.Expr = sp.S.Zero
+    terms: list[sp.Expr] = []
+    for c, k in pairs:
+        if c.is_zero:
+            continue
+        if k == 0:
+            constant = constant + c
+        elif c == 1:
+            terms.append(_power(k))
+        else:
+            terms.append(sp.Mul._from_args((c, _power(k)), is_commutative=True))
+    _addsort(terms)
+    args = terms if constant.is_zero else [constant, *terms]
+    if not args:
+        return sp.S.Zero
+    if len(args) == 1:
+        return args[0]
+    return sp.Add._from_args(args, is_commutative=True)
+
+
+def _derivative(expr: sp.Expr) -> sp.Expr:
+    """``d expr / dt``: term by term from the coefficients where expr is a polynomial in t.
+
+    SymPy's ``diff`` of a sum of n monomials builds and simplifies a Derivative per term
+    (about 9 s for n = 1,000). For ``c t^k`` the derivative is ``(k c) t^(k-1)``, with
+    ``k c`` the same number SymPy's product rule computes (an exact product, or the
+    correctly rounded one for a Float). Any other expression goes to ``diff``.
+    """
+    terms = expr.args if expr.is_Add else (expr,)
+    monomials = [_monomial(t) for t in terms]
+    if any(m is None for m in monomials):
+        return sp.diff(expr, TIME)
+    return _sum_of_monomials([(k * c, k - 1) for c, k in monomials if k])  # type: ignore[misc]
+
+
 # ---------------------------------------------------------------- factories
 def constant(value: float) -> Reference:
     """``y_d(t) = value`` (regulation is ``constant(0)``, (3.4.17)).
@@ -268,7 +335,7 @@ def sum_of_sinusoids(components: Sequence[Sequence[float]], offset: float = 0) -
     offset
         Constant added to the sum.
     """
-    expr = _number(offset, "offset")
+    terms = [_number(offset, "offset")]
     items = list(components)
     if not items:
         raise OptionsError("sum_of_sinusoids needs at least one (amplitude, frequency) pair")
@@ -280,8 +347,9 @@ def sum_of_sinusoids(components: Sequence[Sequence[float]], offset: float = 0) -
             )
         a, w = _number(comp[0], "amplitude"), _number(comp[1], "frequency")
         ph = _number(comp[2], "phase") if len(comp) == 3 else 0
-        expr = expr + a * sp.sin(w * TIME + ph)
-    return Reference(kind="sum_of_sinusoids", expressions=(expr,))
+        terms.append(a * sp.sin(w * TIME + ph))
+    # one Add of all terms (as polynomial): summing one by one is quadratic in the count
+    return Reference(kind="sum_of_sinusoids", expressions=(sp.Add(*terms),))
 
 
 def polynomial(coeffs: Sequence[float]) -> Reference:
@@ -295,7 +363,11 @@ def polynomial(coeffs: Sequence[float]) -> Reference:
     cs = [_number(c, "coefficient") for c in coeffs]
     if not cs:
         raise OptionsError("polynomial needs at least one coefficient")
-    return Reference(kind="polynomial", expressions=(sum(c * TIME**i for i, c in enumerate(cs)),))
+    # built from its terms: summing term by term re-flattens the growing sum each time
+    # (quadratic: 1,000 coefficients took 10 s)
+    return Reference(
+        kind="polynomial", expressions=(_sum_of_monomials([(c, i) for i, c in enumerate(cs)]),)
+    )
 
 
 def quintic(t0: float, t1: float, y0: float, y1: float) -> Reference:
