@@ -250,27 +250,56 @@ def test_symbol_clashes_get_a_trailing_underscore():
 
 
 # ---------------------------------------------------------------- docstrings
-PUBLIC_MODULES = ["_exact", "_nonadaptive", "_mrac", "_reference", "_reference_model"]
+def _modules():
+    import pkgutil
+
+    import adaptrack.synthesis as syn
+
+    return sorted(m.name for m in pkgutil.iter_modules(syn.__path__))
 
 
-@pytest.mark.parametrize("name", PUBLIC_MODULES)
+@pytest.mark.parametrize("name", _modules())
 def test_docstring_examples_run(name):
     module = importlib.import_module(f"adaptrack.synthesis.{name}")
     result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.failed == 0
 
 
-def test_every_public_parameter_is_documented():
+def _public_callables():
     import adaptrack.synthesis as syn
 
-    missing = []
     for name in syn.__all__:
         obj = getattr(syn, name)
-        if not inspect.isfunction(obj):
-            continue
+        if inspect.isfunction(obj):
+            yield name, obj, obj
+        elif inspect.isclass(obj) and not issubclass(obj, Exception):
+            # a dataclass documents its fields as the parameters of its constructor
+            yield name, obj, obj
+            for attr, member in vars(obj).items():
+                fn = member.__func__ if isinstance(member, classmethod | staticmethod) else member
+                if inspect.isfunction(fn) and not attr.startswith("_"):
+                    yield f"{name}.{attr}", fn, fn
+
+
+def test_every_public_parameter_is_documented():
+    missing = []
+    for name, obj, target in _public_callables():
         doc = inspect.getdoc(obj) or ""
-        for p in inspect.signature(obj).parameters.values():
+        for p in inspect.signature(target).parameters.values():
+            if p.name in ("self", "cls"):
+                continue
             label = "**" + p.name if p.kind is p.VAR_KEYWORD else p.name
             if not re.search(rf"^{re.escape(label)}\b|[ ,]{re.escape(p.name)}\b", doc, re.M):
                 missing.append(f"{name}({p.name})")
     assert not missing, missing
+
+
+def test_every_public_function_and_class_has_an_example():
+    # the examples run as doctests (test_docstring_examples_run); a public name whose
+    # docstring has none is listed here
+    without = [
+        name
+        for name, obj, _ in _public_callables()
+        if "." not in name and ">>>" not in (inspect.getdoc(obj) or "")
+    ]
+    assert not without, without

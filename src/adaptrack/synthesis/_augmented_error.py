@@ -193,6 +193,7 @@ def augmented_error(
         "phat0", model.true_values if phat0 is None else phat0, model.parameter_symbols, problems
     )
     raise_problems(problems, _METHOD)
+    assert Gm is not None and ph0 is not None  # checked above
     lin = linearization(plant, analysis, _METHOD)
     if model.n_inputs != len(lin.degrees):
         raise SynthesisError(
@@ -298,6 +299,15 @@ def augmented_error_initial_state(
     numpy.ndarray
         ``design.controller_init`` with phat0 applied and ``s = e(x0, phat0, r(t0))``;
         pass it as ``simulate(..., c0=...)`` (without ``phat0=``, or with the same one).
+
+    Examples
+    --------
+    >>> from adaptrack import load_model
+    >>> from adaptrack.synthesis import sinusoid
+    >>> d = augmented_error(load_model("ex3_8_1"), gains=[-100, -50], Gamma=1.0, phat0=[2.0])
+    >>> c0 = augmented_error_initial_state(d, [0.1, 0.0], sinusoid(0.25, 2))
+    >>> c0[-2:].tolist()  # s(0) = e(0) = (x1 - yd, phat sin x2 - yd') = (0.1, -0.5)
+    [0.1, -0.5]
     """
     if not isinstance(design, Design) or design.method != _METHOD:
         raise TypeError("augmented_error_initial_state expects an augmented_error Design")

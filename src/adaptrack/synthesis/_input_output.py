@@ -207,7 +207,7 @@ def _linear_complement(lin: Linearization, z2: tuple[sp.Expr, ...]) -> tuple[Mat
 def _zero_dynamics_summary(nf: Any) -> tuple[str, dict[str, Any]]:
     """A sentence and a JSON-ready record of z2, the zero-dynamics states and Psi(0, z2)."""
     eig = [complex(z) for z in nf.eigenvalues]
-    record = {
+    record: dict[str, Any] = {
         "z2": [str(e) for e in nf.z2],
         "states": [str(s) for s in nf.zero_dynamics_states],
         "dynamics": [str(e) for e in nf.zero_dynamics],
@@ -370,6 +370,7 @@ def input_output(
     use_zdf = zero_dynamics_feedback is not None
     N = n if use_zdf else r
     problems = []
+    Q2m = P0m = None
     if alg == "B":
         Q2m = spd_matrix("Q2", 1.0 if Q2 is None else Q2, r, problems)
     else:
@@ -403,7 +404,9 @@ def input_output(
         + (f", MIMO section 5.5, vector relative degree {lin.degrees}" if m > 1 else "")
         + f"), total relative degree {r} < n = {n}; {zd_text}."
     )
+    assert Gm is not None and ph0 is not None and a0v is not None  # checked above
     if alg == "B":
+        assert Q2m is not None
         return algorithm_b(
             lin,
             law,
@@ -446,12 +449,12 @@ def input_output(
         Ac[:r, :r] = A1num
         Ac[r - 1, r:] = kz
         Ac[r:, :] = np.array(A21.row_join(A22).tolist(), dtype=float)
-        eig = np.linalg.eigvals(Ac)
-        if not np.all(eig.real < 0):
+        ac_eig = np.linalg.eigvals(Ac)
+        if not np.all(ac_eig.real < 0):
             raise OptionsError(
                 [
                     f"the closed-loop matrix Ac with zero_dynamics_feedback = {kz.tolist()} is not "
-                    f"Hurwitz (eigenvalues {', '.join(f'{z:.4g}' for z in eig)})"
+                    f"Hurwitz (ac_eigenvalues {', '.join(f'{z:.4g}' for z in ac_eig)})"
                 ],
                 method=_METHOD,
             )
@@ -459,8 +462,9 @@ def input_output(
         note = (
             f" zero_dynamics_feedback k_z = {kz.tolist()}: E = (e, z2 - z2d) of length {n}, "
             f"z2' = A21 zhat1 + A22 z2 with A21 = {A21.tolist()}, A22 = {A22.tolist()}; "
-            f"Ac eigenvalues {', '.join(f'{z:.4g}' for z in eig)}."
+            f"Ac eigenvalues {', '.join(f'{z:.4g}' for z in ac_eig)}."
         )
+    assert P0m is not None
     a0s = namer("a0")
     gi = gamma_inverse(namer, Gm)
     Gi = gi.matrix

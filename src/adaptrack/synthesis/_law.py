@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
 import sympy as sp
@@ -45,7 +46,7 @@ __all__ = [
     "tracking_law",
 ]
 
-Matrix = sp.ImmutableMatrix
+Matrix: TypeAlias = sp.ImmutableMatrix
 
 
 #: ptilde^T Gamma ptilde is written with Gamma = adj(Gamma^{-1}) / det(Gamma^{-1}) in the
@@ -164,10 +165,12 @@ def linearization(plant: Plant, analysis: Analysis | None, method: str) -> Linea
             *tr.estimates,
         )
     }
+    degrees = tuple(int(r) for r in rd.degrees if r is not None)
+    assert len(degrees) == len(rd.degrees)  # a defined relative degree has one per output
     return Linearization(
         analysis=analysis,
         model=model,
-        degrees=tuple(int(r) for r in rd.degrees),
+        degrees=degrees,
         estimates=tr.estimates,
         yhat=sub(tr.yhat),
         alpha_hat=sub(tr.alpha_hat),

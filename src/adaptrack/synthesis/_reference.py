@@ -79,6 +79,12 @@ class Reference:
         Highest derivative a callable supplies (None: symbolic, any order).
     n_outputs
         Number of outputs.
+
+    Examples
+    --------
+    >>> ref = Reference(kind="expression", expressions=(TIME**2,))
+    >>> ref.derivatives(2), ref.symbolic, ref.n_outputs
+    ([t**2, 2*t, 2], True, 1)
     """
 
     kind: str
@@ -111,6 +117,11 @@ class Reference:
     def stack(references: Sequence[Reference]) -> Reference:
         """One reference for several outputs, in order (any mix of kinds).
 
+        Parameters
+        ----------
+        references
+            Single- or multi-output references, stacked in this order.
+
         Examples
         --------
         >>> Reference.stack([constant(1), sinusoid(1, 3)]).n_outputs
@@ -122,7 +133,7 @@ class Reference:
         if all(r.symbolic for r in refs):
             exprs = tuple(e for r in refs for e in r.expressions)
             return Reference(kind="stack", expressions=exprs)
-        order = min(r.order for r in refs if not r.symbolic)
+        order = min(int(r.order) for r in refs if r.order is not None)
         parts = [(r.n_outputs, r.function_of(order)) for r in refs]
 
         def func(t: float) -> np.ndarray:
@@ -187,6 +198,16 @@ class Reference:
 
         This is what a Design's ``reference_symbols`` stand for, with
         ``orders = design.reference_orders``.
+
+        Parameters
+        ----------
+        orders
+            Per output, the highest derivative (an int means the same for all).
+
+        Examples
+        --------
+        >>> polynomial([0, 0, 3]).vector(2).T
+        Matrix([[3*t**2, 6*t, 6]])
         """
         orders = self._orders(orders)
         return sp.ImmutableMatrix(
@@ -194,7 +215,19 @@ class Reference:
         )
 
     def function_of(self, orders: int | Sequence[int]) -> Callable[[Any], np.ndarray]:
-        """A compiled ``t -> reference vector`` (see :meth:`evaluate`), built once."""
+        """A compiled ``t -> reference vector`` (see :meth:`evaluate`), built once.
+
+        Parameters
+        ----------
+        orders
+            Per output, the highest derivative (an int means the same for all).
+
+        Examples
+        --------
+        >>> f = sinusoid(1, 1).function_of(1)
+        >>> f(0.0).tolist()
+        [0.0, 1.0]
+        """
         orders = self._orders(orders)
         if self.symbolic:
             entries = list(self.vector(orders))
@@ -209,13 +242,14 @@ class Reference:
 
             return symbolic_fn
         fn = self.function
+        assert fn is not None and self.order is not None  # not symbolic: a callable reference
         width = self.order + 1
 
         def callable_fn(t: Any) -> np.ndarray:
             t_arr = np.asarray(t, dtype=float)
             rows = []
             for tk in t_arr.ravel():
-                full = np.asarray(fn(float(tk)), dtype=float).reshape(self.n_outputs, width)
+                full = np.asarray(fn(float(tk)), dtype=np.float64).reshape(self.n_outputs, width)
                 rows.append(np.concatenate([full[i, : o + 1] for i, o in enumerate(orders)]))
             out = np.array(rows)
             return out[0] if t_arr.ndim == 0 else out.reshape(*t_arr.shape, -1)
@@ -308,6 +342,11 @@ def constant(value: float) -> Reference:
     ----------
     value
         The constant desired output.
+
+    Examples
+    --------
+    >>> constant(0).derivatives(2)
+    [0, 0, 0]
     """
     return Reference(kind="constant", expressions=(_number(value, "value"),))
 
@@ -319,6 +358,11 @@ def sinusoid(amplitude: float, frequency: float, phase: float = 0, offset: float
     ----------
     amplitude, frequency, phase, offset
         Real numbers; e.g. Ex 3.8.1 uses ``sinusoid(0.25, 2)``, Ex 6.3.1 ``sinusoid(1, 8)``.
+
+    Examples
+    --------
+    >>> sinusoid(0.25, 2).derivatives(1)
+    [0.25*sin(2*t), 0.5*cos(2*t)]
     """
     a, w = _number(amplitude, "amplitude"), _number(frequency, "frequency")
     ph, off = _number(phase, "phase"), _number(offset, "offset")
@@ -334,6 +378,11 @@ def sum_of_sinusoids(components: Sequence[Sequence[float]], offset: float = 0) -
         ``[(A_1, w_1), (A_2, w_2, phi_2), ...]``: amplitude, frequency and optional phase.
     offset
         Constant added to the sum.
+
+    Examples
+    --------
+    >>> sum_of_sinusoids([(1, 2), (3, 5, 1)], offset=1).expressions[0]
+    sin(2*t) + 3*sin(5*t + 1) + 1
     """
     terms = [_number(offset, "offset")]
     items = list(components)
@@ -359,6 +408,11 @@ def polynomial(coeffs: Sequence[float]) -> Reference:
     ----------
     coeffs
         ``(c_0, c_1, ..., c_d)``.
+
+    Examples
+    --------
+    >>> polynomial([1, 2, 0, 4]).derivatives(2)
+    [4*t**3 + 2*t + 1, 12*t**2 + 2, 24*t]
     """
     cs = [_number(c, "coefficient") for c in coeffs]
     if not cs:
@@ -384,6 +438,12 @@ def quintic(t0: float, t1: float, y0: float, y1: float) -> Reference:
         Start and end times, ``t0 < t1``.
     y0, y1
         Start and end values.
+
+    Examples
+    --------
+    >>> ref = quintic(0, 2, 0, 1)
+    >>> ref.evaluate(1.0, 1).tolist()  # half way: y = 0.5, y' = 15/16 at s = 1/2
+    [0.5, 0.9375]
     """
     a, b = _number(t0, "t0"), _number(t1, "t1")
     if not b > a:
@@ -403,6 +463,12 @@ def expression(expr: sp.Expr) -> Reference:
     expr
         Any SymPy expression whose only free symbol is ``TIME`` (strings are
         not parsed).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> expression(sp.exp(-TIME)).derivatives(1)
+    [exp(-t), -exp(-t)]
     """
     if isinstance(expr, str):
         raise OptionsError("expression() takes a SymPy expression in TIME, not a string")
@@ -421,6 +487,13 @@ def callable_reference(func: Callable[[float], Any], order: int) -> Reference:
         ``t -> [[y_d1, y_d1', ..., y_d1^(order)], ...]`` (a 1-D array is one output).
     order
         Highest derivative supplied; must cover the design's ``reference_orders``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ref = callable_reference(lambda t: [np.sin(t), np.cos(t), -np.sin(t)], order=2)
+    >>> ref.symbolic, ref.evaluate(0.0, 1).tolist()
+    (False, [0.0, 1.0])
     """
     if not callable(func):
         raise OptionsError(f"callable_reference needs a function of t; got {func!r}")

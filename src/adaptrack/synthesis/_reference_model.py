@@ -41,7 +41,7 @@ def _fmt(values: Any) -> str:
     return str(out)
 
 
-def companion_matrix(k: Sequence[float]) -> np.ndarray:
+def companion_matrix(k: Sequence[float] | np.ndarray) -> np.ndarray:
     """The companion matrix ``A1 = A + b k^T`` with last row ``(k_1, ..., k_n)`` (3.3.6).
 
     Parameters
@@ -59,12 +59,12 @@ def companion_matrix(k: Sequence[float]) -> np.ndarray:
     >>> companion_matrix([-100, -50]).tolist()
     [[0.0, 1.0], [-100.0, -50.0]]
     """
-    k = np.asarray(k, dtype=float).ravel()
-    n = k.size
+    row = np.asarray(k, dtype=float).ravel()
+    n = row.size
     if n == 0:
         raise OptionsError("companion_matrix needs at least one gain")
     A1 = np.eye(n, k=1)
-    A1[-1, :] = k
+    A1[-1, :] = row
     return A1
 
 

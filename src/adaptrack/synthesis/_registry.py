@@ -165,7 +165,19 @@ class Method:
         return tuple(o.name for o in self.options)
 
     def option(self, name: str) -> MethodOption | None:
-        """The option called ``name``, or None."""
+        """The option called ``name``, or None.
+
+        Parameters
+        ----------
+        name
+            An option name.
+
+        Examples
+        --------
+        >>> import adaptrack.synthesis as syn
+        >>> syn.method("input_output").option("variant").choices
+        ('A', 'B')
+        """
         return next((o for o in self.options if o.name == name), None)
 
     def synthesize(self, plant: Any, *, analysis: Any = None, **options: Any) -> Design:

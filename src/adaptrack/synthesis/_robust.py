@@ -223,15 +223,15 @@ def _projection(value: Any, params: list[str], problems: list[str]) -> dict | No
         one = np.where(np.isfinite(one) & (one > 0), one, 1.0)
         default = np.where(both, upper - lower, one)
     if "epsilon" in value:
-        eps = _vector("projection.epsilon", value["epsilon"], params, problems)
-        if eps is None:
+        layer = _vector("projection.epsilon", value["epsilon"], params, problems)
+        if layer is None:
             return None
-        if not np.all(np.isfinite(eps)) or np.any(eps <= 0):
-            problems.append(f"projection.epsilon must be positive; got {eps.tolist()}")
+        if not np.all(np.isfinite(layer)) or np.any(layer <= 0):
+            problems.append(f"projection.epsilon must be positive; got {layer.tolist()}")
             return None
     else:
-        eps = _DEFAULT_LAYER * default
-    return {"kind": "box", "lower": lower, "upper": upper, "epsilon": eps}
+        layer = _DEFAULT_LAYER * default
+    return {"kind": "box", "lower": lower, "upper": upper, "epsilon": layer}
 
 
 def _sigma(value: Any, params: list[str], problems: list[str]) -> dict | None:
@@ -461,7 +461,16 @@ def modify(design: Design, **options: Any) -> Design:
     OptionsError
         An unknown or malformed option, or phat0 outside the projection set + layer.
     SynthesisError
-        A non-adaptive design.
+        A design without an adaptation law (``design.adaptation`` is None).
+
+    Examples
+    --------
+    >>> from adaptrack import load_model
+    >>> from adaptrack.synthesis import mrac
+    >>> base = mrac(load_model("ex3_8_1"), gains=[-100, -50], Gamma=0.1, P0=1.0, phat0=[2.0])
+    >>> d = modify(base, sigma=0.5)
+    >>> d.options["modifications"]["metric"], d.options["modifications"]["lyapunov"]["form"]
+    ('W = Gamma^-1, V has ptilde^T Gamma ptilde', 'rate_bound')
     """
     bad = check_unknown(design.method, options, MODIFICATION_OPTIONS)
     raise_problems(bad, design.method)
@@ -582,6 +591,14 @@ def with_modifications(method: Callable[..., Design]) -> Callable[..., Design]:
     -------
     callable
         The wrapped method, with the three keywords in its signature and docstring.
+
+    Examples
+    --------
+    >>> import inspect
+    >>> from adaptrack.synthesis import _pole_placement
+    >>> wrapped = with_modifications(_pole_placement.pole_placement)
+    >>> [p for p in inspect.signature(wrapped).parameters][-4:]
+    ['projection', 'sigma', 'dead_zone', 'unknown']
     """
     name = method.__name__
 
@@ -610,7 +627,10 @@ def with_modifications(method: Callable[..., Design]) -> Callable[..., Design]:
         for k in MODIFICATION_OPTIONS
     ]
     at = next((i for i, p in enumerate(ps) if p.kind is p.VAR_KEYWORD), len(ps))
-    wrapped.__signature__ = sig.replace(parameters=[*ps[:at], *extra, *ps[at:]])
+    # functools' _Wrapped type does not declare __signature__, which inspect reads
+    wrapped.__signature__ = sig.replace(  # type: ignore[attr-defined]
+        parameters=[*ps[:at], *extra, *ps[at:]]
+    )
     doc = method.__doc__ or ""
     indent = "    "
     block = "".join(indent + line + "\n" if line else "\n" for line in _DOC.splitlines())
