@@ -139,7 +139,7 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
             v = f.raw(key)
             if v is not MISSING:
                 opts[key] = v
-        if option.required and key not in f.data:
+        if option.required and key not in f.data and not set(option.unless) & set(f.data):
             f.fail(f"required for method = {name!r} ({option.required})", key=key)
     estimate_key = record.estimate
     vectors: list[list[float] | None] | None = [None]

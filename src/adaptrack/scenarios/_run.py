@@ -347,6 +347,7 @@ def _sweep(
     for gamma in sens.Gamma:
         for scale in sens.P0_scale:
             opts = dict(base.options, Gamma=gamma)
+            opts.pop("adaptation_gain", None)  # the sweep is over the thesis's Gamma
             if "P0" in method(base.method).option_names:  # methods with P1(0) only
                 opts["P0"] = _scaled(base.options.get("P0"), scale)
             spec = dataclasses.replace(

@@ -14,7 +14,9 @@ the guard. The adaptive methods then add the same pieces, built here once:
   error model ``e' = A1 e + Y_x ptilde + Y_p ptilde'`` (3.3.20): ``mrac`` and
   Algorithm III-A (5.3.12), whose error model (5.3.11) has that form;
 - :func:`algorithm_two`: the state-dependent gains of Algorithm II (4.2.13) / (M2)
-  and its law (4.2.5): ``pole_placement`` and Algorithm III-B (5.3.20)-(5.3.23).
+  and its law (4.2.5): ``pole_placement`` and Algorithm III-B (5.3.20)-(5.3.23);
+- :func:`with_adaptation_gain`: the keyword ``adaptation_gain`` (W of ``phat' = W tau``),
+  the same quantity for every adaptive method, beside each method's thesis ``Gamma``.
 
 Algorithm I, the state P1. (3.4.2)-(3.4.4) with the plus sign of erratum 4:
 
@@ -39,16 +41,21 @@ Gamma^{-1} Y_x^T P2 e`` (4.2.5) the error model becomes ``e' = A2 e + Y_x ptilde
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
+import functools
+import inspect
+import re
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TypeAlias
+from typing import Any, TypeAlias
 
 import numpy as np
 import sympy as sp
 
 from ..model import Plant
-from ._design import Adaptation
+from ._design import Adaptation, Design
 from ._law import Linearization, Namer, TrackingLaw, parameter_energy
+from ._options import raise_problems, spd_matrix
 from ._reference_model import lyapunov_solution
 
 __all__ = [
@@ -64,6 +71,7 @@ __all__ = [
     "spd_solve",
     "symmetric",
     "theorem_3_4_1_Q1",
+    "with_adaptation_gain",
 ]
 
 Matrix: TypeAlias = sp.ImmutableMatrix
@@ -260,3 +268,100 @@ def algorithm_two(
         P2=P2_num,
         gamma_note=gamma_note,
     )
+
+
+_GAIN_DOC = """\
+adaptation_gain
+    The matrix W that multiplies the update, ``phat' = W tau`` (q x q SPD, or a scalar
+    times I): the same quantity for every adaptive method. Give it or ``Gamma``, not
+    both. Here W = {which}; the resolved W is ``design.options["adaptation_gain"]``.
+"""
+
+
+def with_adaptation_gain(method: Callable[..., Design], metric: str) -> Callable[..., Design]:
+    """Give an adaptive method the keyword ``adaptation_gain`` (W of ``phat' = W tau``).
+
+    ``Gamma`` stays the thesis's symbol of each method: Algorithms I-III use
+    ``Gamma^{-1}`` in the law (``metric = "inverse"``: W = Gamma^{-1}), Algorithm IV uses
+    Gamma itself (``"direct"``: W = Gamma). ``adaptation_gain = W`` means the same matrix
+    for every method: the wrapper turns it into the method's Gamma, and for the inverse
+    metric writes W itself (symmetrized) into the runtime values of ``Gamma^{-1}``, so the
+    law uses exactly the given W. Every Design it returns records the effective W as
+    ``options["adaptation_gain"]`` (for reports).
+
+    Parameters
+    ----------
+    method
+        ``Plant, options -> Design`` of an adaptive method with a ``Gamma`` option.
+    metric
+        ``"inverse"`` or ``"direct"``: what W is in terms of the method's Gamma.
+
+    Returns
+    -------
+    callable
+        The wrapped method, with ``adaptation_gain`` in its signature and docstring.
+
+    Examples
+    --------
+    >>> from adaptrack import load_model
+    >>> from adaptrack.synthesis import _mrac
+    >>> mrac = with_adaptation_gain(_mrac.mrac, "inverse")
+    >>> d = mrac(load_model("ex3_8_1"), gains=[-100, -50], adaptation_gain=10.0, P0=1.0)
+    >>> d.options["adaptation_gain"], d.options["Gamma"]
+    ([[10.0]], [[0.1]])
+    """
+    name = method.__name__
+
+    @functools.wraps(method)
+    def wrapped(plant: Any, *args: Any, adaptation_gain: Any = None, **kwargs: Any) -> Design:
+        W = None
+        if adaptation_gain is not None:
+            problems: list[str] = []
+            if kwargs.get("Gamma") is not None:
+                problems.append(
+                    "give Gamma (the thesis's symbol) or adaptation_gain (W of phat' = W tau), "
+                    f"not both; got Gamma = {kwargs['Gamma']!r}, adaptation_gain = "
+                    f"{adaptation_gain!r}"
+                )
+            q = plant.design_model().n_parameters if hasattr(plant, "design_model") else 0
+            if q:
+                W = spd_matrix("adaptation_gain", adaptation_gain, q, problems)
+            raise_problems(problems, name)
+            if W is not None:
+                kwargs["Gamma"] = W if metric == "direct" else np.linalg.inv(W)
+        design = method(plant, *args, **kwargs)
+        a = design.adaptation
+        if a is None:
+            return design
+        values = dict(zip(design.gain_symbols, design.gain_values, strict=True))
+        if W is not None and metric == "inverse":
+            exact = dict(zip(a.matrix, ((W + W.T) / 2).ravel(), strict=True))
+            values.update(exact)
+        W_eff = np.array(
+            [[float(values[s]) for s in a.matrix.row(i)] for i in range(a.matrix.rows)]
+        )
+        return dataclasses.replace(
+            design,
+            gain_values=tuple(float(values[s]) for s in design.gain_symbols),
+            options={**dict(design.options), "adaptation_gain": W_eff.tolist()},
+        )
+
+    sig = inspect.signature(method)
+    ps = list(sig.parameters.values())
+    extra = inspect.Parameter("adaptation_gain", inspect.Parameter.KEYWORD_ONLY, default=None)
+    at = next((i for i, p in enumerate(ps) if p.name == "Gamma"), len(ps)) + 1
+    # functools' _Wrapped type does not declare __signature__, which inspect reads
+    wrapped.__signature__ = sig.replace(  # type: ignore[attr-defined]
+        parameters=[*ps[:at], extra, *ps[at:]]
+    )
+    which = "Gamma^{-1}" if metric == "inverse" else "Gamma"
+    block = "".join(
+        "    " + line + "\n" if line else "\n"
+        for line in _GAIN_DOC.format(which=which).splitlines()
+    )
+    doc = method.__doc__ or ""
+    marker = re.search(r"^ *\*\*unknown", doc, re.M)
+    wrapped.__doc__ = (
+        doc[: marker.start()] + block + doc[marker.start() :] if marker else doc + "\n" + block
+    )
+    return wrapped

@@ -2,15 +2,17 @@
 
 Every adaptive factory here is the method's function wrapped by
 :func:`with_modifications`, so it takes the robust options ``projection=``,
-``sigma=`` and ``dead_zone=`` (docs/robust.md); the private modules keep the
-unwrapped functions. The option lists are the factories' own ``OPTIONS`` tuples,
-so a keyword added to a method and not to its record fails a test
-(tests/synthesis/test_registry.py).
+``sigma=`` and ``dead_zone=`` (docs/robust.md), and by ``with_adaptation_gain``, so it
+takes ``adaptation_gain=`` (W of ``phat' = W tau``, the same quantity for every method,
+beside the thesis's ``Gamma``); the private modules keep the unwrapped functions. A
+keyword added to a factory and not to its record fails a test
+(tests/synthesis/test_registry.py compares the records with the signatures).
 """
 
 from __future__ import annotations
 
 from . import _augmented_error, _exact, _input_output, _mrac, _nonadaptive, _pole_placement
+from ._adaptation import with_adaptation_gain
 from ._registry import Method, MethodOption, register_method
 from ._robust import MODIFICATION_OPTIONS, with_modifications
 
@@ -18,14 +20,17 @@ __all__ = ["augmented_error", "exact", "input_output", "mrac", "nonadaptive", "p
 
 exact = _exact.exact
 nonadaptive = _nonadaptive.nonadaptive
-mrac = with_modifications(_mrac.mrac)
-pole_placement = with_modifications(_pole_placement.pole_placement)
-input_output = with_modifications(_input_output.input_output)
-augmented_error = with_modifications(_augmented_error.augmented_error)
+mrac = with_modifications(with_adaptation_gain(_mrac.mrac, "inverse"))
+pole_placement = with_modifications(with_adaptation_gain(_pole_placement.pole_placement, "inverse"))
+input_output = with_modifications(with_adaptation_gain(_input_output.input_output, "inverse"))
+augmented_error = with_modifications(
+    with_adaptation_gain(_augmented_error.augmented_error, "direct")
+)
 
 _GAINS = tuple(MethodOption(name=k, kind="gains") for k in ("poles", "coefficients", "gains"))
 _ROBUST = tuple(MethodOption(name=k, kind="value") for k in MODIFICATION_OPTIONS)
 _PHAT0 = MethodOption(name="phat0", kind="estimate")
+_GAIN = MethodOption(name="adaptation_gain", kind="matrix")
 
 for _record in (
     Method(
@@ -51,7 +56,13 @@ for _record in (
         factory=mrac,
         options=(
             *_GAINS,
-            MethodOption(name="Gamma", kind="matrix", required="the adaptation law uses Gamma^-1"),
+            MethodOption(
+                name="Gamma",
+                kind="matrix",
+                required="the adaptation law uses Gamma^-1",
+                unless=("adaptation_gain",),
+            ),
+            _GAIN,
             MethodOption(name="P0", kind="matrix", required="P1(0) > 0: a number times I or n x n"),
             MethodOption(name="a0", kind="positive"),
             MethodOption(name="Q", kind="matrix"),
@@ -69,7 +80,13 @@ for _record in (
         factory=pole_placement,
         options=(
             *_GAINS,
-            MethodOption(name="Gamma", kind="matrix", required="the adaptation law uses Gamma^-1"),
+            MethodOption(
+                name="Gamma",
+                kind="matrix",
+                required="the adaptation law uses Gamma^-1",
+                unless=("adaptation_gain",),
+            ),
+            _GAIN,
             MethodOption(name="Q2", kind="matrix"),
             _PHAT0,
             *_ROBUST,
@@ -85,6 +102,7 @@ for _record in (
         options=(
             *_GAINS,
             MethodOption(name="Gamma", kind="matrix"),
+            _GAIN,
             MethodOption(name="P0", kind="matrix"),
             MethodOption(name="a0", kind="positive"),
             _PHAT0,
@@ -103,7 +121,13 @@ for _record in (
         factory=augmented_error,
         options=(
             *_GAINS,
-            MethodOption(name="Gamma", kind="matrix", required="the adaptation law uses Gamma"),
+            MethodOption(
+                name="Gamma",
+                kind="matrix",
+                required="the adaptation law uses Gamma",
+                unless=("adaptation_gain",),
+            ),
+            _GAIN,
             _PHAT0,
             MethodOption(name="filter_init", kind="value", run=True),
             *_ROBUST,

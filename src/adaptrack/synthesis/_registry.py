@@ -64,6 +64,9 @@ class MethodOption:
         when the scenario file is read, with this reason); empty when optional.
     choices
         The allowed values of a ``choice`` option.
+    unless
+        Options that stand in for this one: a required option is not required when one
+        of them is given (``Gamma`` unless ``adaptation_gain``).
     run
         True for an option of the run, not of the factory (``filter_init``): it is
         given to the method's ``initial_state``, never to the factory.
@@ -78,6 +81,7 @@ class MethodOption:
     kind: str
     required: str = ""
     choices: tuple[str, ...] = ()
+    unless: tuple[str, ...] = ()
     run: bool = False
 
     def __post_init__(self) -> None:
