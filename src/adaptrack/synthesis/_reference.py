@@ -22,12 +22,14 @@ Examples
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import sympy as sp
+from sympy.core.add import _addsort
 
 from ._options import OptionsError
 
@@ -77,6 +79,12 @@ class Reference:
         Highest derivative a callable supplies (None: symbolic, any order).
     n_outputs
         Number of outputs.
+
+    Examples
+    --------
+    >>> ref = Reference(kind="expression", expressions=(TIME**2,))
+    >>> ref.derivatives(2), ref.symbolic, ref.n_outputs
+    ([t**2, 2*t, 2], True, 1)
     """
 
     kind: str
@@ -109,6 +117,11 @@ class Reference:
     def stack(references: Sequence[Reference]) -> Reference:
         """One reference for several outputs, in order (any mix of kinds).
 
+        Parameters
+        ----------
+        references
+            Single- or multi-output references, stacked in this order.
+
         Examples
         --------
         >>> Reference.stack([constant(1), sinusoid(1, 3)]).n_outputs
@@ -120,7 +133,7 @@ class Reference:
         if all(r.symbolic for r in refs):
             exprs = tuple(e for r in refs for e in r.expressions)
             return Reference(kind="stack", expressions=exprs)
-        order = min(r.order for r in refs if not r.symbolic)
+        order = min(int(r.order) for r in refs if r.order is not None)
         parts = [(r.n_outputs, r.function_of(order)) for r in refs]
 
         def func(t: float) -> np.ndarray:
@@ -161,7 +174,7 @@ class Reference:
             raise OptionsError(f"order must be a non-negative integer; got {order!r}")
         out = [self.expressions[output]]
         for _ in range(int(order)):
-            out.append(sp.diff(out[-1], TIME))
+            out.append(_derivative(out[-1]))
         return out
 
     def _orders(self, orders: int | Sequence[int]) -> tuple[int, ...]:
@@ -185,6 +198,16 @@ class Reference:
 
         This is what a Design's ``reference_symbols`` stand for, with
         ``orders = design.reference_orders``.
+
+        Parameters
+        ----------
+        orders
+            Per output, the highest derivative (an int means the same for all).
+
+        Examples
+        --------
+        >>> polynomial([0, 0, 3]).vector(2).T
+        Matrix([[3*t**2, 6*t, 6]])
         """
         orders = self._orders(orders)
         return sp.ImmutableMatrix(
@@ -192,7 +215,19 @@ class Reference:
         )
 
     def function_of(self, orders: int | Sequence[int]) -> Callable[[Any], np.ndarray]:
-        """A compiled ``t -> reference vector`` (see :meth:`evaluate`), built once."""
+        """A compiled ``t -> reference vector`` (see :meth:`evaluate`), built once.
+
+        Parameters
+        ----------
+        orders
+            Per output, the highest derivative (an int means the same for all).
+
+        Examples
+        --------
+        >>> f = sinusoid(1, 1).function_of(1)
+        >>> f(0.0).tolist()
+        [0.0, 1.0]
+        """
         orders = self._orders(orders)
         if self.symbolic:
             entries = list(self.vector(orders))
@@ -207,13 +242,14 @@ class Reference:
 
             return symbolic_fn
         fn = self.function
+        assert fn is not None and self.order is not None  # not symbolic: a callable reference
         width = self.order + 1
 
         def callable_fn(t: Any) -> np.ndarray:
             t_arr = np.asarray(t, dtype=float)
             rows = []
             for tk in t_arr.ravel():
-                full = np.asarray(fn(float(tk)), dtype=float).reshape(self.n_outputs, width)
+                full = np.asarray(fn(float(tk)), dtype=np.float64).reshape(self.n_outputs, width)
                 rows.append(np.concatenate([full[i, : o + 1] for i, o in enumerate(orders)]))
             out = np.array(rows)
             return out[0] if t_arr.ndim == 0 else out.reshape(*t_arr.shape, -1)
@@ -233,6 +269,71 @@ class Reference:
         return self.function_of(orders)(t)
 
 
+@functools.cache
+def _power(k: int) -> sp.Expr:
+    """``TIME**k``, one object per k: SymPy's own cache holds 1,000 entries, and a new
+    Pow object re-derives its assumptions (about 0.5 ms each), so a polynomial of
+    degree ~1,000 would rebuild every power at every derivative."""
+    return TIME**k
+
+
+def _monomial(term: sp.Expr) -> tuple[sp.Expr, int] | None:
+    """``(c, k)`` when ``term`` is ``c * TIME**k`` with a number c (k >= 0), else None."""
+    coeff, rest = term.as_coeff_Mul()
+    if rest == 1:
+        return coeff, 0
+    if rest == TIME:
+        return coeff, 1
+    if rest.is_Pow and rest.base == TIME and rest.exp.is_Integer and rest.exp > 1:
+        return coeff, int(rest.exp)
+    return None
+
+
+def _sum_of_monomials(pairs: Sequence[tuple[sp.Expr, int]]) -> sp.Expr:
+    """``sum c t^k`` for numbers c and distinct k, as the canonical Add SymPy would build.
+
+    Built from its parts: ``Mul(c, t^k)`` and ``Add(...)`` evaluated one term at a time
+    re-derive the assumptions of every new object (about 1.4 ms a term), so a 1,000-term
+    polynomial took tens of seconds. The parts are those evaluation would give: no zero
+    terms, ``1 t^k`` is ``t^k``, the constant first and the other terms in SymPy's
+    canonical order (``_addsort``); tests/synthesis/test_reference.py compares the result
+    with ``diff`` structurally (``srepr``).
+    """
+    constant: sp.Expr = sp.S.Zero
+    terms: list[sp.Expr] = []
+    for c, k in pairs:
+        if c.is_zero:
+            continue
+        if k == 0:
+            constant = constant + c
+        elif c == 1:
+            terms.append(_power(k))
+        else:
+            terms.append(sp.Mul._from_args((c, _power(k)), is_commutative=True))
+    _addsort(terms)
+    args = terms if constant.is_zero else [constant, *terms]
+    if not args:
+        return sp.S.Zero
+    if len(args) == 1:
+        return args[0]
+    return sp.Add._from_args(args, is_commutative=True)
+
+
+def _derivative(expr: sp.Expr) -> sp.Expr:
+    """``d expr / dt``: term by term from the coefficients where expr is a polynomial in t.
+
+    SymPy's ``diff`` of a sum of n monomials builds and simplifies a Derivative per term
+    (about 9 s for n = 1,000). For ``c t^k`` the derivative is ``(k c) t^(k-1)``, with
+    ``k c`` the same number SymPy's product rule computes (an exact product, or the
+    correctly rounded one for a Float). Any other expression goes to ``diff``.
+    """
+    terms = expr.args if expr.is_Add else (expr,)
+    monomials = [_monomial(t) for t in terms]
+    if any(m is None for m in monomials):
+        return sp.diff(expr, TIME)
+    return _sum_of_monomials([(k * c, k - 1) for c, k in monomials if k])  # type: ignore[misc]
+
+
 # ---------------------------------------------------------------- factories
 def constant(value: float) -> Reference:
     """``y_d(t) = value`` (regulation is ``constant(0)``, (3.4.17)).
@@ -241,6 +342,11 @@ def constant(value: float) -> Reference:
     ----------
     value
         The constant desired output.
+
+    Examples
+    --------
+    >>> constant(0).derivatives(2)
+    [0, 0, 0]
     """
     return Reference(kind="constant", expressions=(_number(value, "value"),))
 
@@ -252,6 +358,11 @@ def sinusoid(amplitude: float, frequency: float, phase: float = 0, offset: float
     ----------
     amplitude, frequency, phase, offset
         Real numbers; e.g. Ex 3.8.1 uses ``sinusoid(0.25, 2)``, Ex 6.3.1 ``sinusoid(1, 8)``.
+
+    Examples
+    --------
+    >>> sinusoid(0.25, 2).derivatives(1)
+    [0.25*sin(2*t), 0.5*cos(2*t)]
     """
     a, w = _number(amplitude, "amplitude"), _number(frequency, "frequency")
     ph, off = _number(phase, "phase"), _number(offset, "offset")
@@ -267,8 +378,13 @@ def sum_of_sinusoids(components: Sequence[Sequence[float]], offset: float = 0) -
         ``[(A_1, w_1), (A_2, w_2, phi_2), ...]``: amplitude, frequency and optional phase.
     offset
         Constant added to the sum.
+
+    Examples
+    --------
+    >>> sum_of_sinusoids([(1, 2), (3, 5, 1)], offset=1).expressions[0]
+    sin(2*t) + 3*sin(5*t + 1) + 1
     """
-    expr = _number(offset, "offset")
+    terms = [_number(offset, "offset")]
     items = list(components)
     if not items:
         raise OptionsError("sum_of_sinusoids needs at least one (amplitude, frequency) pair")
@@ -280,8 +396,9 @@ def sum_of_sinusoids(components: Sequence[Sequence[float]], offset: float = 0) -
             )
         a, w = _number(comp[0], "amplitude"), _number(comp[1], "frequency")
         ph = _number(comp[2], "phase") if len(comp) == 3 else 0
-        expr = expr + a * sp.sin(w * TIME + ph)
-    return Reference(kind="sum_of_sinusoids", expressions=(expr,))
+        terms.append(a * sp.sin(w * TIME + ph))
+    # one Add of all terms (as polynomial): summing one by one is quadratic in the count
+    return Reference(kind="sum_of_sinusoids", expressions=(sp.Add(*terms),))
 
 
 def polynomial(coeffs: Sequence[float]) -> Reference:
@@ -291,11 +408,20 @@ def polynomial(coeffs: Sequence[float]) -> Reference:
     ----------
     coeffs
         ``(c_0, c_1, ..., c_d)``.
+
+    Examples
+    --------
+    >>> polynomial([1, 2, 0, 4]).derivatives(2)
+    [4*t**3 + 2*t + 1, 12*t**2 + 2, 24*t]
     """
     cs = [_number(c, "coefficient") for c in coeffs]
     if not cs:
         raise OptionsError("polynomial needs at least one coefficient")
-    return Reference(kind="polynomial", expressions=(sum(c * TIME**i for i, c in enumerate(cs)),))
+    # built from its terms: summing term by term re-flattens the growing sum each time
+    # (quadratic: 1,000 coefficients took 10 s)
+    return Reference(
+        kind="polynomial", expressions=(_sum_of_monomials([(c, i) for i, c in enumerate(cs)]),)
+    )
 
 
 def quintic(t0: float, t1: float, y0: float, y1: float) -> Reference:
@@ -312,6 +438,12 @@ def quintic(t0: float, t1: float, y0: float, y1: float) -> Reference:
         Start and end times, ``t0 < t1``.
     y0, y1
         Start and end values.
+
+    Examples
+    --------
+    >>> ref = quintic(0, 2, 0, 1)
+    >>> ref.evaluate(1.0, 1).tolist()  # half way: y = 0.5, y' = 15/16 at s = 1/2
+    [0.5, 0.9375]
     """
     a, b = _number(t0, "t0"), _number(t1, "t1")
     if not b > a:
@@ -331,6 +463,12 @@ def expression(expr: sp.Expr) -> Reference:
     expr
         Any SymPy expression whose only free symbol is ``TIME`` (strings are
         not parsed).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> expression(sp.exp(-TIME)).derivatives(1)
+    [exp(-t), -exp(-t)]
     """
     if isinstance(expr, str):
         raise OptionsError("expression() takes a SymPy expression in TIME, not a string")
@@ -349,6 +487,13 @@ def callable_reference(func: Callable[[float], Any], order: int) -> Reference:
         ``t -> [[y_d1, y_d1', ..., y_d1^(order)], ...]`` (a 1-D array is one output).
     order
         Highest derivative supplied; must cover the design's ``reference_orders``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ref = callable_reference(lambda t: [np.sin(t), np.cos(t), -np.sin(t)], order=2)
+    >>> ref.symbolic, ref.evaluate(0.0, 1).tolist()
+    (False, [0.0, 1.0])
     """
     if not callable(func):
         raise OptionsError(f"callable_reference needs a function of t; got {func!r}")

@@ -95,34 +95,30 @@ import inspect
 import math
 import re
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 import sympy as sp
 
 from ..geometry import is_generically_zero
 from ._design import Design
-from ._options import OptionsError, SynthesisError, check_unknown, raise_problems
+from ._options import (
+    OptionsError,
+    SynthesisError,
+    check_unknown,
+    positive_scalar,
+    raise_problems,
+)
 
 __all__ = ["MODIFICATION_OPTIONS", "modify", "with_modifications"]
 
 #: the keyword options :func:`with_modifications` adds
 MODIFICATION_OPTIONS = ("projection", "sigma", "dead_zone")
-#: method -> (name stem of the adaptation-matrix symbols W, text of the metric of V)
-_METRIC = {
-    "mrac": ("Gammainv", "W = Gamma^-1, V has ptilde^T Gamma ptilde"),
-    "pole_placement": ("Gammainv", "W = Gamma^-1, V has ptilde^T Gamma ptilde"),
-    "input_output": ("Gammainv", "W = Gamma^-1, V has ptilde^T Gamma ptilde"),
-    "augmented_error": ("Gamma", "W = Gamma, V has ptilde^T Gamma^-1 ptilde"),
-}
-#: methods whose filters take phat' as an input (eta' = A1 eta + Y_p phat'): those rows
-#: are rewritten with the modified phat', so (R.2) does not arise
-_ETA_FILTER = {"augmented_error": re.compile(r"^eta_\d+_*$")}
 _DEFAULT_LAYER = 0.1
 _BOX_KEYS = ("lower", "upper", "epsilon")
 _BALL_KEYS = ("center", "radius", "epsilon")
 
-Matrix = sp.ImmutableMatrix
+Matrix: TypeAlias = sp.ImmutableMatrix
 
 
 # ------------------------------------------------------------------ option parsing
@@ -189,8 +185,8 @@ def _projection(value: Any, params: list[str], problems: list[str]) -> dict | No
             _vector("projection.center", value["center"], params, problems),
             problems,
         )
-        radius = _positive("projection.radius", value["radius"], problems)
-        eps = _positive(
+        radius = positive_scalar("projection.radius", value["radius"], problems)
+        eps = positive_scalar(
             "projection.epsilon", value.get("epsilon", _DEFAULT_LAYER * (radius or 1.0)), problems
         )
         if center is None or radius is None or eps is None:
@@ -227,27 +223,15 @@ def _projection(value: Any, params: list[str], problems: list[str]) -> dict | No
         one = np.where(np.isfinite(one) & (one > 0), one, 1.0)
         default = np.where(both, upper - lower, one)
     if "epsilon" in value:
-        eps = _vector("projection.epsilon", value["epsilon"], params, problems)
-        if eps is None:
+        layer = _vector("projection.epsilon", value["epsilon"], params, problems)
+        if layer is None:
             return None
-        if not np.all(np.isfinite(eps)) or np.any(eps <= 0):
-            problems.append(f"projection.epsilon must be positive; got {eps.tolist()}")
+        if not np.all(np.isfinite(layer)) or np.any(layer <= 0):
+            problems.append(f"projection.epsilon must be positive; got {layer.tolist()}")
             return None
     else:
-        eps = _DEFAULT_LAYER * default
-    return {"kind": "box", "lower": lower, "upper": upper, "epsilon": eps}
-
-
-def _positive(name: str, value: Any, problems: list[str]) -> float | None:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        problems.append(f"{name} must be a positive number; got {value!r}")
-        return None
-    if not math.isfinite(v) or v <= 0:
-        problems.append(f"{name} must be a positive number; got {v:.6g}")
-        return None
-    return v
+        layer = _DEFAULT_LAYER * default
+    return {"kind": "box", "lower": lower, "upper": upper, "epsilon": layer}
 
 
 def _sigma(value: Any, params: list[str], problems: list[str]) -> dict | None:
@@ -282,7 +266,7 @@ def _dead_zone(value: Any, problems: list[str]) -> dict | None:
             )
             return None
         value = value["e0"]
-    e0 = _positive("dead_zone", value, problems)
+    e0 = positive_scalar("dead_zone", value, problems)
     return None if e0 is None else {"e0": e0}
 
 
@@ -310,29 +294,17 @@ def parse_modifications(
 
 # ------------------------------------------------------------------ the transform
 def _adaptation_matrix(design: Design) -> tuple[Matrix, np.ndarray, str]:
-    """W (symbolic, from the design's runtime gains), its numeric value, and the metric text."""
-    if design.method not in _METRIC:
+    """W (the design's runtime symbols), its numeric value, and the metric text."""
+    a = design.adaptation
+    if a is None:
         raise SynthesisError(
-            f"robust modifications apply to the adaptive methods {sorted(_METRIC)}; "
-            f"got a {design.method!r} design"
+            "robust modifications apply to the adaptive methods (a Design with an "
+            f"adaptation law: mrac, pole_placement, input_output, augmented_error); got a "
+            f"{design.method!r} design"
         )
-    stem, text = _METRIC[design.method]
-    lo, hi = design.estimate_slice
-    q = hi - lo
-    pattern = re.compile(rf"^{stem}_(\d+)_(\d+)_*$")
-    found: dict[tuple[int, int], tuple[sp.Symbol, float]] = {}
-    for s, v in zip(design.gain_symbols, design.gain_values, strict=True):
-        m = pattern.match(str(s))
-        if m:
-            found[(int(m.group(1)) - 1, int(m.group(2)) - 1)] = (s, float(v))
-    if set(found) != {(i, j) for i in range(q) for j in range(q)}:
-        raise SynthesisError(
-            f"{design.method}: could not find the {q} x {q} adaptation matrix {stem}_i_j among "
-            "the design's gain symbols; robust modifications need it"
-        )
-    W = Matrix(q, q, lambda i, j: found[(i, j)][0])
-    W_num = np.array([[found[(i, j)][1] for j in range(q)] for i in range(q)])
-    return W, W_num, text
+    value = dict(zip(design.gain_symbols, design.gain_values, strict=True))
+    W_num = np.array([[float(value[s]) for s in a.matrix.row(i)] for i in range(a.matrix.rows)])
+    return Matrix(a.matrix), W_num, a.text
 
 
 def _clip01(z: sp.Expr) -> sp.Expr:
@@ -411,7 +383,7 @@ def _lyapunov_record(
                 "the plant's true p lies outside the projection set, so the "
                 "convexity argument does not apply"
             )
-    if design.method not in _ETA_FILTER:
+    if not design.adaptation or not design.adaptation.rate_filter:
         cols, everything = _directions(
             {k: v for k, v in mods.items() if k != "dead_zone"},
             q,
@@ -442,7 +414,7 @@ def _lyapunov_record(
         rate_bound = float(np.sum(sig["sigma"] * (p_true - center) ** 2))
     dz = mods.get("dead_zone")
     check_outside = None
-    if dz is not None and design.method not in _ETA_FILTER:
+    if dz is not None and not (design.adaptation and design.adaptation.rate_filter):
         check_outside = 2.0 * dz["e0"]
     return {
         "form": form,
@@ -489,7 +461,16 @@ def modify(design: Design, **options: Any) -> Design:
     OptionsError
         An unknown or malformed option, or phat0 outside the projection set + layer.
     SynthesisError
-        A non-adaptive design.
+        A design without an adaptation law (``design.adaptation`` is None).
+
+    Examples
+    --------
+    >>> from adaptrack import load_model
+    >>> from adaptrack.synthesis import mrac
+    >>> base = mrac(load_model("ex3_8_1"), gains=[-100, -50], Gamma=0.1, P0=1.0, phat0=[2.0])
+    >>> d = modify(base, sigma=0.5)
+    >>> d.options["modifications"]["metric"], d.options["modifications"]["lyapunov"]["form"]
+    ('W = Gamma^-1, V has ptilde^T Gamma ptilde', 'rate_bound')
     """
     bad = check_unknown(design.method, options, MODIFICATION_OPTIONS)
     raise_problems(bad, design.method)
@@ -539,9 +520,8 @@ def modify(design: Design, **options: Any) -> Design:
     rows = list(design.controller_rhs)
     rows[lo:hi] = list(rate)
     J = e.jacobian(list(phat))
-    if design.method in _ETA_FILTER:
-        pattern = _ETA_FILTER[design.method]
-        eta_rows = [k for k, s in enumerate(design.controller_states) if pattern.match(str(s))]
+    eta_rows = design.adaptation.rate_filter if design.adaptation else ()
+    if eta_rows:
         if len(eta_rows) != e.rows:
             raise SynthesisError(
                 f"{design.method}: expected {e.rows} eta filter states, found {len(eta_rows)}"
@@ -611,6 +591,14 @@ def with_modifications(method: Callable[..., Design]) -> Callable[..., Design]:
     -------
     callable
         The wrapped method, with the three keywords in its signature and docstring.
+
+    Examples
+    --------
+    >>> import inspect
+    >>> from adaptrack.synthesis import _pole_placement
+    >>> wrapped = with_modifications(_pole_placement.pole_placement)
+    >>> [p for p in inspect.signature(wrapped).parameters][-4:]
+    ['projection', 'sigma', 'dead_zone', 'unknown']
     """
     name = method.__name__
 
@@ -639,7 +627,10 @@ def with_modifications(method: Callable[..., Design]) -> Callable[..., Design]:
         for k in MODIFICATION_OPTIONS
     ]
     at = next((i for i, p in enumerate(ps) if p.kind is p.VAR_KEYWORD), len(ps))
-    wrapped.__signature__ = sig.replace(parameters=[*ps[:at], *extra, *ps[at:]])
+    # functools' _Wrapped type does not declare __signature__, which inspect reads
+    wrapped.__signature__ = sig.replace(  # type: ignore[attr-defined]
+        parameters=[*ps[:at], *extra, *ps[at:]]
+    )
     doc = method.__doc__ or ""
     indent = "    "
     block = "".join(indent + line + "\n" if line else "\n" for line in _DOC.splitlines())
