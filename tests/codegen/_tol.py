@@ -18,7 +18,7 @@
 - ``SCIPY_NFEV_SLACK``: a rounding difference could flip one borderline
   accept/reject decision; allow two step attempts (6 evaluations each).
 - ``CLOSED_FORM_FACTOR``: an ODE result against its closed form within 100x the
-  tolerance it was solved with (STYLE.md habit 8): global error of a
+  tolerance it was solved with: global error of a
   well-conditioned stable loop stays within a small multiple of the local one.
 - ``BACKEND_RTOL``: numba against NumPy kernels inside the same integrator:
   per-evaluation differences of an ulp or so (math vs numpy functions) can move

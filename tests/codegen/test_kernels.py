@@ -281,6 +281,12 @@ def test_numpy_backend_accepts_a_callable_reference():
 
 def test_compilation_is_lazy(vdp):
     _, _, k, _ = vdp
-    # nothing in this session runs a batch of this design: its parallel kernel stays
-    # uncompiled (numba compiles a function on its first call)
-    assert k.integrate_batch.signatures == []
+    module = sys.modules[k.path.stem]
+    # the design's closed-loop functions are compiled when its module is imported (they
+    # have signatures: the generic engine takes them as function pointers) ...
+    for fn in (module._rhs_into, module._control_into, module._guard_at, module._stops_at):
+        assert len(fn.signatures) == 1, fn
+    # ... its own specialized step loop only on a first call, which no test makes for
+    # this design: numba has compiled nothing for it
+    for fn in (module.integrate, module.integrate_batch, module.evaluate):
+        assert fn.signatures == [], fn

@@ -1,7 +1,7 @@
 """The on-disk kernel cache: one module file per generated source, named by its hash.
 
 numba's ``cache=True`` works only for functions defined in a real module file
-(PERFORMANCE.md), so generated kernels are written to
+(numba's documentation: caching needs a file to key on), so generated kernels are written to
 ``<cache_dir>/adaptrack_k_<sha256[:20]>.py`` and imported from that path; numba
 then keeps its compiled machine code next to it in ``__pycache__`` and a second
 process that generates the same source loads it instead of compiling.
@@ -18,13 +18,33 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["default_cache_dir", "import_module_file", "module_key", "write_atomic"]
+__all__ = [
+    "CODEGEN_VERSION",
+    "default_cache_dir",
+    "import_module_file",
+    "module_key",
+    "write_atomic",
+]
+
+#: bumped whenever the generated code changes meaning (part of the cache key)
+CODEGEN_VERSION = "3"
 
 PREFIX = "adaptrack_k_"
 
 
 def default_cache_dir() -> Path:
-    """``$ADAPTRACK_CACHE_DIR`` if set, else ``~/.cache/adaptrack/kernels``."""
+    """``$ADAPTRACK_CACHE_DIR`` if set, else ``~/.cache/adaptrack/kernels``.
+
+    Examples
+    --------
+    >>> import os
+    >>> default_cache_dir() == (
+    ...     Path(os.environ["ADAPTRACK_CACHE_DIR"]).expanduser()
+    ...     if os.environ.get("ADAPTRACK_CACHE_DIR")
+    ...     else Path.home() / ".cache" / "adaptrack" / "kernels"
+    ... )
+    True
+    """
     env = os.environ.get("ADAPTRACK_CACHE_DIR")
     if env:
         return Path(env).expanduser()

@@ -29,7 +29,6 @@ __all__ = [
     "NumPyExactPrinter",
     "RenderedKernel",
     "lower_kernel",
-    "render_kernel",
 ]
 
 
@@ -208,18 +207,6 @@ def lower_kernel(spec: KernelSpec) -> RenderedKernel:
         body=body,
         results=results,
     )
-
-
-def render_kernel(spec: KernelSpec) -> tuple[str, int, int]:
-    """Source text of one kernel, with the number of expressions and of CSE temporaries.
-
-    Raises
-    ------
-    CodegenError
-        If an expression uses a function the printer cannot translate.
-    """
-    rk = lower_kernel(spec)
-    return rk.text, rk.n_expr, rk.n_sub
 
 
 def symbols_of(exprs: Sequence[sp.Expr]) -> set[sp.Symbol]:

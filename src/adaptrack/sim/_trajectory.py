@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._errors import AdaptrackError
+from ..codegen import STATUS_CODES
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -28,17 +29,37 @@ class TrajectoryError(AdaptrackError, ValueError):
 
 
 class Status(enum.IntEnum):
-    """How a run ended. Every non-OK status comes with a one-line reason."""
+    """How a run ended. Every non-OK status comes with a one-line reason.
 
-    OK = 0
-    STATE_BOUND = 1  # ||x|| or ||c|| exceeded the bound: divergence
-    SINGULAR = 2  # |beta_hat| (or |det S_hat|) fell below the threshold
-    NON_FINITE = 3  # a NaN or inf appeared in the state, the control or the derivative
-    STEP_TOO_SMALL = 4  # the solver could not meet its tolerance (step below its minimum)
-    MAX_STEPS = 5  # the step budget was used up before the final time
+    The values are the integrator's codes (``adaptrack.codegen.STATUS_CODES``);
+    ``str(status)`` is the name.
+
+    Examples
+    --------
+    >>> str(Status.SINGULAR), int(Status.SINGULAR)
+    ('SINGULAR', 2)
+    """
+
+    OK = STATUS_CODES["OK"]
+    #: the largest |x_i| or |phat_j| exceeded the bound: divergence
+    STATE_BOUND = STATUS_CODES["STATE_BOUND"]
+    #: |beta_hat| (or |det S_hat|) fell below the threshold or changed sign
+    SINGULAR = STATUS_CODES["SINGULAR"]
+    #: a NaN or inf appeared in the state, the control or the derivative
+    NON_FINITE = STATUS_CODES["NON_FINITE"]
+    #: the solver could not meet its tolerance (step below its minimum)
+    STEP_TOO_SMALL = STATUS_CODES["STEP_TOO_SMALL"]
+    #: the step budget was used up before the final time
+    MAX_STEPS = STATUS_CODES["MAX_STEPS"]
+    #: the state left the model's declared domain, or a user stop event happened
+    EVENT = STATUS_CODES["EVENT"]
+
+    def __str__(self) -> str:
+        return self.name
 
     @property
     def remedy(self) -> str:
+        """What to try after a run that ended with this status (empty for OK)."""
         return {
             Status.OK: "",
             Status.STATE_BOUND: "the closed loop diverged; check gains, phat(0) and the reference",
@@ -47,8 +68,12 @@ class Status(enum.IntEnum):
                 "use parameter projection or another phat(0)"
             ),
             Status.NON_FINITE: "a NaN/inf appeared; the model is not defined at that state",
-            Status.STEP_TOO_SMALL: "the solver stalled; the loop is very stiff or diverging",
+            Status.STEP_TOO_SMALL: (
+                "the solver stalled; the loop is probably stiff (high gain): lower the gains "
+                "or the adaptation gain, loosen rtol/atol, or sample the control (Ts > 0)"
+            ),
             Status.MAX_STEPS: "raise max_steps or loosen the tolerances",
+            Status.EVENT: "the run met a stop event or left the model's domain (see the reason)",
         }[self]
 
 
@@ -72,8 +97,23 @@ class Trajectory:
     status, reason : how the run ended
     t_stop : time at which it ended (the last grid point if OK)
     settings : everything that made the run (solver, Ts, saturation, x0, phat0, gains, p)
+    state_names, input_names, output_names, controller_names : names of the columns
+        of x, u, y and c
+    parameter_names, true_parameters : the simulated plant's parameters and values
     label, plant, design : names for reports
     nfev, nsteps : solver work
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 3)
+    >>> run = Trajectory(t=t, x=np.exp(-t)[:, None], c=np.empty((3, 0)), u=-np.exp(-t)[:, None],
+    ...     y=np.exp(-t)[:, None], y_d=np.zeros((3, 1)), r=np.zeros((3, 1)), e=np.exp(-t)[:, None],
+    ...     phat=np.empty((3, 0)), V=None, guard=np.ones(3), status=Status.OK, reason="",
+    ...     t_stop=1.0, state_names=("x",), input_names=("u",), output_names=("y",),
+    ...     controller_names=(), parameter_names=(), true_parameters=())
+    >>> run.ok, run.x.shape
+    (True, (3, 1))
     """
 
     t: np.ndarray

@@ -1,0 +1,158 @@
+"""The closed-loop integrator's source text, read from the files of ``_templates``.
+
+The integrator is plain Python over flat float64 arrays, kept in real modules
+(``adaptrack/codegen/_templates/*.py``, checked by ruff like any other file) and
+pasted into generated modules as text: numba caches compiled code only for
+functions defined in a module file, and it inlines only calls it can resolve
+when it compiles. Each file's text below its :data:`MARKER` line is used.
+
+- ``steps.py``: the step loop (Dormand-Prince 5(4) with exactly the step control of
+  ``scipy.integrate.RK45``: the same tableau, the initial step of
+  ``select_initial_step``, the RMS error norm of ``err / (atol + rtol max(|y|,
+  |y_new|))``, SAFETY 0.9, factors clipped to [0.2, 10], exponent -1/5, no growth
+  right after a rejection, the minimum step ``10 * spacing(t)``, and its quartic
+  dense output), with the design's closed-loop functions as arguments and the
+  sizes as the run-time array ``dims = (N_X, N_U, N_R, EST_LO, EST_HI, N_S)``;
+- ``generic.py``, ``generic_batch.py``: the *generic* engine, the step loop
+  compiled once per machine for numba first-class function types (its own module,
+  shared by every design: a new design compiles only its own functions, ~2 s for
+  Ex 6.3.1; each call through a function pointer costs ~14 ns more than an inlined
+  call, ~10 % of a run);
+- ``specialized.py``: the *specialized* engine, the same step loop with its
+  parameters bound to the design module's own functions (:func:`bind`), which
+  numba then calls directly and inlines (~4 s more compilation per design); both
+  engines execute the same statements and give the same numbers bit for bit;
+- ``batch.py``: N runs in parallel (``prange``) for both;
+- ``compose.py``: the closed loop over the separate kernels (the NumPy backend,
+  which executes the same text with identity decorators and ``prange = range``;
+  the numba backend generates the same functions with the kernel bodies inlined,
+  ``adaptrack.codegen._fused``);
+- ``signals.py``: the signals at a grid point; ``signatures.py``, ``header.py``.
+
+Closed loop, ``X = [x, c]``::
+
+    r = reference(t)
+    u = sat(control(t, x, c, r, d))            (or the held sample under ZOH)
+    x' = plant_rhs(t, x, u + w(t), p)          (w: input disturbance)
+    c' = controller_rhs(t, x, c, u, r, d)      (the controller sees the applied,
+                                                saturated u, not the disturbance)
+
+Speed (numba): the step loop creates no array views (K is one flat array, stage q
+at ``K[q n:(q + 1) n]``) and its helpers (``_ijit``) are compiled without numba's
+reference counting. Every view and every array argument crossing a call otherwise
+costs atomic reference-count updates, which cost more than the integrator's own
+arithmetic (and, on arrays shared by a parallel batch, serialise the threads).
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+from importlib import resources
+
+__all__ = ["BOUND", "MARKER", "STATUS_CODES", "bind", "status_lines", "text"]
+
+#: status codes returned by ``integrate``: the one definition (``adaptrack.sim.Status``
+#: takes its values from here; the step loop's ``ST_*`` constants are made from it)
+STATUS_CODES = {
+    "OK": 0,
+    "STATE_BOUND": 1,
+    "SINGULAR": 2,
+    "NON_FINITE": 3,
+    "STEP_TOO_SMALL": 4,
+    "MAX_STEPS": 5,
+    "EVENT": 6,
+}
+
+#: the line of a template file above which it only imports names for linters
+MARKER = "# ---- generated module text below ----\n"
+
+_FILES = (
+    "header",
+    "signatures",
+    "compose",
+    "signals",
+    "steps",
+    "generic",
+    "generic_batch",
+    "batch",
+    "specialized",
+)
+
+
+def status_lines() -> str:
+    """``ST_<NAME> = <code>`` for every status code (placed before the step loop)."""
+    return "".join(f"ST_{name} = {code}\n" for name, code in STATUS_CODES.items())
+
+
+@functools.cache
+def text(name: str) -> str:
+    """The source text of template ``name`` (below its marker line).
+
+    Examples
+    --------
+    >>> text("signals").lstrip().startswith("# ----")
+    True
+    """
+    if name not in _FILES:
+        raise KeyError(f"no integrator template {name!r}; expected one of {_FILES}")
+    source = resources.files(__package__).joinpath("_templates", f"{name}.py").read_text()
+    _, sep, body = source.partition(MARKER)
+    if not sep:  # pragma: no cover - every template file has one (tested)
+        raise AssertionError(f"template {name}.py has no marker line")
+    if name == "steps":
+        body = status_lines() + body
+    return body
+
+
+#: the step loop's parameters and the design-module globals :func:`bind` puts in their place
+BOUND = {
+    "rhs": "_rhs_into",
+    "control": "_control_into",
+    "guard": "_guard_at",
+    "stops": "_stops_at",
+    "signals": "_signals_into",
+    "dims": "_DIMS",
+}
+
+
+class _Bind(ast.NodeTransformer):
+    """Drop the :data:`BOUND` parameters and arguments; read the globals instead."""
+
+    def visit_FunctionDef(self, node: ast.FunctionDef) -> ast.FunctionDef:
+        self.generic_visit(node)
+        node.args.args = [a for a in node.args.args if a.arg not in BOUND]
+        return node
+
+    def visit_Call(self, node: ast.Call) -> ast.Call:
+        # the arguments first: generic_visit would rename them to the globals
+        node.args = [a for a in node.args if not (isinstance(a, ast.Name) and a.id in BOUND)]
+        self.generic_visit(node)
+        return node
+
+    def visit_Name(self, node: ast.Name) -> ast.Name:
+        if node.id in BOUND:
+            return ast.copy_location(ast.Name(id=BOUND[node.id], ctx=node.ctx), node)
+        return node
+
+
+def bind(source: str) -> str:
+    r"""The step loop of ``source`` with its function parameters bound to module globals.
+
+    Numba compiles a call to a global function as a direct call (and inlines it);
+    a function passed as a value would be a pointer, neither inlined nor cacheable.
+    The transformation is on the syntax tree (the same statements; comments dropped).
+
+    Parameters
+    ----------
+    source
+        Template text written over the parameters ``rhs, control, guard, stops,
+        signals, dims``.
+
+    Examples
+    --------
+    >>> print(bind("def f(rhs, dims, t):\n    return rhs(t, dims[0])\n"), end="")
+    def f(t):
+        return _rhs_into(t, _DIMS[0])
+    """
+    return ast.unparse(_Bind().visit(ast.parse(source))) + "\n"
