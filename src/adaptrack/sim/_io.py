@@ -230,7 +230,7 @@ def from_xarray(ds: xr.Dataset, *, source: object = "dataset") -> Trajectory:
         )
     names = _attr_json(attrs, "names", source)
     t = np.asarray(ds["time"].values, dtype=float)
-    arrays: dict[str, np.ndarray] = {}
+    arrays: dict[str, Any] = {}
     for var, dim, _names_field, _stem, _long in _ARRAYS:
         if var in ds.variables:
             arrays[var] = np.asarray(ds[var].transpose("time", dim).values, dtype=float)
@@ -251,7 +251,7 @@ def from_xarray(ds: xr.Dataset, *, source: object = "dataset") -> Trajectory:
         status=status,
         reason=str(attrs.get("reason", "")),
         t_stop=float(attrs["t_stop"]),
-        **{k: tuple(names[k]) for k in _NAME_FIELDS},
+        **{k: tuple(names[k]) for k in _NAME_FIELDS},  # type: ignore[arg-type]
         true_parameters=tuple(float(v) for v in _attr_json(attrs, "true_parameters", source)),
         label=str(attrs.get("label", "")),
         plant=str(attrs.get("plant", "")),

@@ -9,609 +9,46 @@ The closed loop (``docs/simulation.md``), state ``X = [x, c]``::
 
 integrated by the compiled Dormand-Prince 5(4) of :mod:`adaptrack.codegen`
 (``scipy.integrate.RK45``'s step control). A run that diverges, loses its
-guard or fails numerically stops cleanly with a :class:`Status` and a one-line
-reason; it never raises.
+guard, leaves the model's domain, meets a stop event or fails numerically stops
+cleanly with a :class:`Status` and a one-line reason; it never raises.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
 import os
-from collections import OrderedDict
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, fields
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import sympy as sp
 
-from .._errors import AdaptrackError
-from ..codegen import Kernels, compile_kernels
-from ._trajectory import Status, Trajectory
+from ._assemble import RunOutput, trajectory
+from ._options import SimOptions, SimulationError
+from ._options import SimulationOptionsError as SimulationOptionsError  # where tests import it
+from ._setup import (
+    RunSetup,
+    by_symbol,
+    check_initial_states,
+    check_memory,
+    initial_state,
+    kernel_array,
+    setup_run,
+    vector,
+)
+from ._trajectory import Trajectory
 
 if TYPE_CHECKING:
     from ..model import Plant
     from ..synthesis._design import Design
 
-__all__ = [
-    "SimOptions",
-    "SimulationError",
-    "SimulationOptionsError",
-    "simulate",
-    "simulate_batch",
-]
+__all__ = ["simulate", "simulate_batch"]
 
-_N_EVAL = 1001
-_EPS = np.finfo(float).eps
-_METHOD = "RK45 (Dormand-Prince 5(4), scipy.integrate.RK45 step control)"
+#: the earlier keywords of simulate_batch and the names shared with simulate since
+_PLURALS = {"x0s": "x0", "phat0s": "phat0", "c0s": "c0", "ps": "p", "gainss": "gains"}
 
 
-class SimulationError(AdaptrackError, ValueError):
-    """The arguments of a simulation are invalid (sizes, values, reference)."""
-
-
-class SimulationOptionsError(SimulationError):
-    """A :class:`SimOptions` field is invalid; the message names it, with the value."""
-
-
-def _bound_tuple(value: Any, name: str, problems: list[str]) -> float | tuple[float, ...] | None:
-    if value is None:
-        return None
-    if np.isscalar(value):
-        try:
-            return float(value)
-        except (TypeError, ValueError):
-            problems.append(f"{name} must be a number or a sequence of numbers; got {value!r}")
-            return None
-    try:
-        out = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        problems.append(f"{name} must be a number or a sequence of numbers; got {value!r}")
-        return None
-    if any(math.isnan(v) for v in out):
-        problems.append(f"{name} must not contain NaN; got {out}")
-    return out
-
-
-_ENGINES = ("generic", "specialized")
-
-
-@dataclass(frozen=True, kw_only=True)
-class SimOptions:
-    """Solver, sampling, saturation and stop settings of a run.
-
-    Parameters
-    ----------
-    rtol, atol
-        Tolerances of the error control (as ``solve_ivp``): the local error of
-        each closed-loop state is kept below ``atol + rtol |X|``; ``atol`` may be
-        one value per closed-loop state.
-    max_step
-        Largest step size (default unbounded).
-    first_step
-        Initial step size; None selects it as SciPy's ``select_initial_step``.
-    Ts
-        Zero-order-hold period of the controller; 0 means continuous control.
-    u_min, u_max
-        Actuator saturation limits (a number for all inputs or one per input);
-        None means unbounded.
-    state_bound
-        A run stops with ``STATE_BOUND`` when the largest ``|x_i|`` or ``|phat_j|``
-        (plant state and estimates; not controller internals such as P1) exceeds it.
-    guard_min
-        A run stops with ``SINGULAR`` when ``|guard|`` falls below it or the guard
-        changes sign between two steps.
-    max_steps
-        Budget of step attempts (accepted plus rejected) before ``MAX_STEPS``.
-    disturbance
-        Optional input disturbance ``w(t)``, a SymPy m x 1 matrix in
-        ``t = sympy.Symbol("t", real=True)``, added to u at the plant.
-    engine
-        ``"generic"`` (default): one compiled step loop for every design, which calls
-        the design's functions through function pointers: a new design compiles in
-        ~2 s once the loop itself is compiled (once per machine). ``"specialized"``:
-        a step loop compiled for this design with its functions inlined: ~5 s more
-        compilation per design, ~10 % faster per run, for designs run very often.
-        Both take the same steps and give the same numbers.
-
-    Raises
-    ------
-    SimulationOptionsError
-        Listing every invalid field with its value.
-
-    Examples
-    --------
-    >>> SimOptions(rtol=1e-8, Ts=0.01).Ts
-    0.01
-    """
-
-    rtol: float = 1e-6
-    atol: float | tuple[float, ...] = 1e-9
-    max_step: float = math.inf
-    first_step: float | None = None
-    Ts: float = 0.0
-    u_min: float | tuple[float, ...] | None = None
-    u_max: float | tuple[float, ...] | None = None
-    state_bound: float = 1e6
-    guard_min: float = 1e-6
-    max_steps: int = 1_000_000
-    disturbance: sp.MatrixBase | None = None
-    engine: str = "generic"
-
-    def __post_init__(self) -> None:
-        problems: list[str] = []
-        setv = object.__setattr__
-
-        def number(name: str) -> float:
-            value = getattr(self, name)
-            try:
-                return float(value)
-            except (TypeError, ValueError):
-                problems.append(f"{name} must be a number; got {value!r}")
-                return math.nan
-
-        rtol = number("rtol")
-        if not rtol >= 100 * _EPS:
-            problems.append(f"rtol must be at least 100*eps = {100 * _EPS:.3g}; got {self.rtol!r}")
-        atol = _bound_tuple(self.atol, "atol", problems)
-        if atol is not None:
-            vals = atol if isinstance(atol, tuple) else (atol,)
-            if any(not (v >= 0 and math.isfinite(v)) for v in vals):
-                problems.append(f"atol must be finite and >= 0; got {self.atol!r}")
-        max_step = number("max_step")
-        if not max_step > 0:
-            problems.append(f"max_step must be > 0; got {self.max_step!r}")
-        first = None
-        if self.first_step is not None:
-            first = number("first_step")
-            if not (first > 0 and math.isfinite(first)):
-                problems.append(f"first_step must be finite and > 0 (or None); got {first!r}")
-        ts = number("Ts")
-        if not (ts >= 0 and math.isfinite(ts)):
-            problems.append(f"Ts must be finite and >= 0 (0 = continuous); got {self.Ts!r}")
-        u_min = _bound_tuple(self.u_min, "u_min", problems)
-        u_max = _bound_tuple(self.u_max, "u_max", problems)
-        if u_min is not None and u_max is not None:
-            try:
-                lo, hi = np.broadcast_arrays(np.asarray(u_min), np.asarray(u_max))
-            except ValueError:
-                problems.append(f"u_min and u_max have different lengths: {u_min}, {u_max}")
-            else:
-                if np.any(lo > hi):
-                    problems.append(f"u_min must not exceed u_max; got {u_min} > {u_max}")
-        bound = number("state_bound")
-        if not bound > 0:
-            problems.append(f"state_bound must be > 0; got {self.state_bound!r}")
-        gmin = number("guard_min")
-        if not gmin >= 0:
-            problems.append(f"guard_min must be >= 0; got {self.guard_min!r}")
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)):
-            problems.append(f"max_steps must be an integer; got {self.max_steps!r}")
-        elif self.max_steps < 1:
-            problems.append(f"max_steps must be >= 1; got {self.max_steps!r}")
-        dist = self.disturbance
-        if dist is not None:
-            if isinstance(dist, sp.MatrixBase):
-                dist = sp.ImmutableMatrix(dist).reshape(len(dist), 1)
-            else:
-                problems.append(
-                    "disturbance must be a SymPy m x 1 matrix in t; "
-                    f"got {type(self.disturbance).__name__}"
-                )
-        if self.engine not in _ENGINES:
-            problems.append(f"engine must be one of {', '.join(_ENGINES)}; got {self.engine!r}")
-        if problems:
-            raise SimulationOptionsError("invalid SimOptions: " + "; ".join(problems))
-        setv(self, "rtol", rtol)
-        setv(self, "atol", atol)
-        setv(self, "max_step", max_step)
-        setv(self, "first_step", first)
-        setv(self, "Ts", ts)
-        setv(self, "u_min", u_min)
-        setv(self, "u_max", u_max)
-        setv(self, "state_bound", bound)
-        setv(self, "guard_min", gmin)
-        setv(self, "max_steps", int(self.max_steps))
-        setv(self, "disturbance", dist)
-
-    def as_dict(self) -> dict[str, Any]:
-        """The options as plain values (the disturbance as text), for manifests."""
-        out = {f.name: getattr(self, f.name) for f in fields(self)}
-        out["disturbance"] = None if self.disturbance is None else str(list(self.disturbance))
-        return out
-
-
-# ----------------------------------------------------------------------------- helpers
-# Per-call work that depends only on the design, the plant and the reference object
-# (the reference's SymPy derivatives and their text, the names of the symbols): ~1 ms
-# of SymPy per call, cached here. Keyed by the identity of those objects, which the
-# cache holds (so an id cannot be reused while its entry lives); Designs, Plants and
-# References are immutable, a mutable SymPy matrix as the reference is not cached.
-_STATIC: OrderedDict[tuple[Any, ...], tuple[tuple[Any, ...], Any]] = OrderedDict()
-_STATIC_SIZE = 32
-
-
-def _static(tag: str, objects: tuple[Any, ...], build: Callable[[], Any]) -> Any:
-    key = (tag, *(id(o) for o in objects))
-    hit = _STATIC.get(key)
-    if hit is not None and all(a is b for a, b in zip(hit[0], objects, strict=True)):
-        _STATIC.move_to_end(key)
-        return hit[1]
-    value = build()
-    _STATIC[key] = (objects, value)
-    while len(_STATIC) > _STATIC_SIZE:
-        _STATIC.popitem(last=False)
-    return value
-
-
-@dataclass(frozen=True)
-class _Setup:
-    """Everything a run needs, resolved and validated."""
-
-    kernels: Kernels
-    plant: Plant
-    t_final: float
-    t_eval: np.ndarray
-    atol: np.ndarray
-    u_min: np.ndarray
-    u_max: np.ndarray
-    first_step: float
-    reference_text: str
-
-
-def _kernel_array(a: Any) -> np.ndarray:
-    """A C-contiguous, aligned, writable float64 copy-if-needed of ``a``.
-
-    numba compiles one machine-code version per argument type, and a read-only
-    or non-contiguous array is another type: normalising every array handed to
-    a kernel keeps the compiled (and cached) versions to one.
-    """
-    return np.require(a, dtype=np.float64, requirements=["C", "A", "W"])
-
-
-def _vector(value: Any, size: int, what: str, problems: list[str]) -> np.ndarray | None:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        problems.append(f"{what} must be numbers; got {value!r}")
-        return None
-    if arr.ndim == 0:
-        arr = arr.reshape(1)
-    if arr.shape[-1] != size or arr.ndim > 2:
-        problems.append(f"{what} must have {size} entries; got shape {arr.shape}")
-        return None
-    if not np.all(np.isfinite(arr)):
-        problems.append(f"{what} must be finite; got {arr.tolist()}")
-        return None
-    return arr
-
-
-def _by_symbol(
-    value: Any,
-    symbols: Sequence[sp.Symbol],
-    default: Sequence[float],
-    what: str,
-    problems: list[str],
-) -> np.ndarray | None:
-    """A vector given as a full sequence, or as {symbol or name: value} overriding defaults."""
-    if value is None:
-        return np.asarray(default, dtype=float).reshape(len(symbols))
-    if isinstance(value, Mapping):
-        out = np.asarray(default, dtype=float).reshape(len(symbols)).copy()
-        index = {s: i for i, s in enumerate(symbols)}
-        index.update({str(s): i for i, s in enumerate(symbols)})
-        for key, v in value.items():
-            if key not in index:
-                names = ", ".join(str(s) for s in symbols) or "none"
-                problems.append(f"{what}: unknown name {key!s}; expected one of {names}")
-                continue
-            out[index[key]] = float(v)
-        return out
-    return _vector(value, len(symbols), what, problems)
-
-
-def _reference(reference: Any, design: Design, backend: str) -> Any:
-    if reference is None and len(design.reference_symbols) == 0:
-        return sp.ImmutableMatrix(0, 1, [])
-    if isinstance(reference, sp.MatrixBase):
-        return sp.ImmutableMatrix(reference)
-    vector = getattr(reference, "vector", None)
-    if callable(vector):
-        if getattr(reference, "symbolic", True) is False and hasattr(reference, "function_of"):
-            # a Reference wrapping a Python function: r(t) exists only numerically
-            reference = reference.function_of(design.reference_orders)
-        else:
-            return sp.ImmutableMatrix(vector(design.reference_orders))
-    if callable(reference):
-        if backend != "numpy":
-            raise SimulationError(
-                "a Python callable reference runs only with backend='numpy'; for the compiled "
-                "path give r(t) as a SymPy matrix in t (or an object with .vector(orders))"
-            )
-        return reference
-    raise SimulationError(
-        "reference must be a SymPy column in t, an object with .vector(orders) or (numpy "
-        f"backend) a callable t -> r; got {type(reference).__name__}"
-    )
-
-
-def _setup(design, plant, reference, t_final, t_eval, options, backend, cache_dir) -> _Setup:
-    plant = design.plant if plant is None else plant
-    problems: list[str] = []
-    try:
-        tf = float(t_final)
-    except (TypeError, ValueError):
-        raise SimulationError(f"t_final must be a number; got {t_final!r}") from None
-    if not (tf > 0 and math.isfinite(tf)):
-        raise SimulationError(f"t_final must be finite and > 0; got {t_final!r}")
-    if t_eval is None:
-        grid = np.linspace(0.0, tf, _N_EVAL)
-    else:
-        grid = _kernel_array(np.asarray(t_eval, dtype=float).reshape(-1))
-        if grid.size == 0:
-            problems.append("t_eval must not be empty")
-        elif not np.all(np.isfinite(grid)):
-            problems.append("t_eval must be finite")
-        elif np.any(np.diff(grid) < 0):
-            problems.append("t_eval must be sorted in increasing order")
-        elif grid[0] < 0 or grid[-1] > tf:
-            problems.append(
-                f"t_eval must lie in [0, t_final] = [0, {tf:g}]; got [{grid[0]:g}, {grid[-1]:g}]"
-            )
-
-    def resolve() -> tuple[Any, str]:
-        ref = _reference(reference, design, backend)
-        text = "callable" if callable(ref) and not isinstance(ref, sp.Basic) else str(list(ref))
-        return ref, text
-
-    if isinstance(reference, sp.MatrixBase) and not isinstance(reference, sp.ImmutableMatrix):
-        ref, ref_text = resolve()  # mutable: may change between calls
-    else:
-        ref, ref_text = _static("reference", (reference, design, backend), resolve)
-    n_closed = len(plant.states) + len(design.controller_states)
-    atol = np.asarray(options.atol, dtype=float)
-    if atol.ndim == 0:
-        atol = np.full(n_closed, float(atol))
-    elif atol.shape != (n_closed,):
-        problems.append(
-            f"atol has {atol.size} entries; the closed loop has {n_closed} states (x then c)"
-        )
-    m = len(plant.inputs)
-    bounds = []
-    for name, value, default in (
-        ("u_min", options.u_min, -np.inf),
-        ("u_max", options.u_max, np.inf),
-    ):
-        arr = np.full(m, default) if value is None else np.asarray(value, dtype=float)
-        if arr.ndim == 0:
-            arr = np.full(m, float(arr))
-        if arr.shape != (m,):
-            problems.append(f"{name} has {arr.size} entries; the plant has {m} inputs")
-        bounds.append(arr)
-    first = 0.0 if options.first_step is None else options.first_step
-    if first > tf:
-        problems.append(f"first_step {first:g} exceeds the interval [0, {tf:g}]")
-    if problems:
-        raise SimulationError("; ".join(problems))
-    # keyed by identity: comparing SymPy matrices for compile_kernels' memo costs more
-    # than a short run
-    kernels = _static(
-        "kernels",
-        (design, plant, ref, options.disturbance, backend, cache_dir),
-        lambda: compile_kernels(
-            design,
-            plant,
-            ref,
-            disturbance=options.disturbance,
-            backend=backend,
-            cache_dir=cache_dir,
-        ),
-    )
-    return _Setup(
-        kernels=kernels,
-        plant=plant,
-        t_final=tf,
-        t_eval=grid,
-        atol=_kernel_array(atol),
-        u_min=_kernel_array(bounds[0]),
-        u_max=_kernel_array(bounds[1]),
-        first_step=float(first),
-        reference_text=ref_text,
-    )
-
-
-def _initial(design, plant, x0, c0, phat0, problems) -> np.ndarray | None:
-    n, nc = len(plant.states), len(design.controller_states)
-    x = _vector(x0, n, "x0", problems)
-    c = np.asarray(design.controller_init, dtype=float).reshape(nc).copy()
-    if c0 is not None:
-        c = _vector(c0, nc, "c0", problems)
-    if phat0 is not None:
-        lo, hi = design.estimate_slice
-        ph = _vector(phat0, hi - lo, "phat0", problems)
-        if ph is not None and c is not None:
-            c = c.copy()
-            c[lo:hi] = ph
-    if x is None or c is None or x.ndim != 1 or c.ndim != 1:
-        if x is not None and x.ndim != 1:
-            problems.append(f"x0 must be one state vector; got shape {x.shape}")
-        return None
-    return _kernel_array(np.concatenate([x, c]))
-
-
-def _largest_watched(design: Design, names: dict[str, Any], X_last: np.ndarray) -> str:
-    """Which watched entry (plant state or estimate) is largest at the stop, as words."""
-    n = len(names["states"])
-    lo, hi = design.estimate_slice
-    watched = [(abs(float(X_last[i])), names["states"][i]) for i in range(n)]
-    watched += [(abs(float(X_last[n + j])), names["controller"][j]) for j in range(lo, hi)]
-    if not watched:
-        return ""
-    value, name = max(watched)
-    text = f" (largest: {name} = {value:.3g}"
-    z2 = (design.options.get("zero_dynamics") or {}).get("z2", ())
-    if name in z2:
-        text += ", a zero-dynamics coordinate z2: the zero dynamics diverged"
-    return text + ")"
-
-
-def _reason(
-    status: Status, t_stop: float, aux: np.ndarray, options: SimOptions, where: str = ""
-) -> str:
-    h, value, previous, t_old = (float(v) for v in aux[:4])
-    if status == Status.OK:
-        return ""
-    if status == Status.STATE_BOUND:
-        return (
-            f"state norm {value:.3g} exceeded bound {options.state_bound:g} at "
-            f"t = {t_stop:.9g}{where}"
-        )
-    if status == Status.SINGULAR:
-        if abs(value) < options.guard_min:
-            return (
-                f"|guard| = {abs(value):.3g} fell below guard_min = {options.guard_min:g} "
-                f"at t = {t_stop:.9g}"
-            )
-        return (
-            f"guard changed sign from {previous:.3g} at t = {t_old:.9g} to {value:.3g} at "
-            f"t = {t_stop:.9g} (it crossed zero)"
-        )
-    if status == Status.NON_FINITE:
-        if math.isfinite(value) and value > 0:
-            return (
-                f"a NaN/inf in the closed-loop derivative after t = {t_stop:.9g}: steps "
-                f"shrunk to {h:.3g} (minimum {value:.3g}) without avoiding it"
-            )
-        if not math.isfinite(value) and value != 0:
-            return f"the guard evaluated to {value} at t = {t_stop:.9g}"
-        return f"a NaN/inf in the closed-loop derivative at t = {t_stop:.9g}"
-    if status == Status.STEP_TOO_SMALL:
-        return (
-            f"step size {h:.3g} fell below the minimum {value:.3g} at t = {t_stop:.9g} "
-            f"(rtol = {options.rtol:g}, atol = {options.atol})"
-        )
-    return f"the step budget max_steps = {options.max_steps} was used up at t = {t_stop:.9g}"
-
-
-def _names(symbols: Sequence[sp.Symbol]) -> tuple[str, ...]:
-    return tuple(str(s) for s in symbols)
-
-
-def _labels(design: Design, plant: Plant) -> dict[str, Any]:
-    """The names a Trajectory carries (str of SymPy symbols: ~0.2 ms), once per design/plant."""
-
-    def build() -> dict[str, Any]:
-        return {
-            "positions": np.cumsum([0, *(o + 1 for o in design.reference_orders)])[:-1],
-            "states": _names(plant.states),
-            "inputs": _names(plant.inputs),
-            "outputs": tuple(plant.output_names),
-            "controller": _names(design.controller_states),
-            "parameters": _names(plant.parameter_symbols),
-            "gains": _names(design.gain_symbols),
-        }
-
-    return _static("labels", (design, plant), build)
-
-
-def _trajectory(
-    setup: _Setup,
-    design: Design,
-    options: SimOptions,
-    label: str,
-    backend: str,
-    X_out: np.ndarray,
-    U_out: np.ndarray,
-    aux: np.ndarray,
-    X0: np.ndarray,
-    p: np.ndarray,
-    d: np.ndarray,
-    status_code: int,
-    t_stop: float,
-    n_filled: int,
-    nfev: int,
-    nsteps: int,
-    X_last: np.ndarray,
-    signals: tuple[np.ndarray, ...] | None = None,
-) -> Trajectory:
-    """The Trajectory of one run; ``signals`` = (R, Y, E, V, G) if already evaluated."""
-    k = setup.kernels
-    plant = setup.plant
-    n = k.n_states
-    nf = int(n_filled)
-    t = setup.t_eval[:nf].copy()
-    X = _kernel_array(X_out[:nf])
-    if signals is None:
-        R = np.empty((nf, k.n_reference))
-        Y = np.empty((nf, k.n_outputs))
-        E = np.empty((nf, k.n_error))
-        V = np.empty(nf)
-        G = np.empty(nf)
-        evaluate = k.evaluate if options.engine == "generic" else k.evaluate_specialized
-        with np.errstate(all="ignore"):
-            evaluate(t, X, p, d, R, Y, E, V, G)
-    else:
-        R, Y, E, V, G = (a[:nf] for a in signals)
-    status = Status(int(status_code))
-    t_stop = float(t_stop)
-    if status == Status.OK and nf:
-        t_stop = float(t[-1])
-    names = _labels(design, plant)
-    positions = names["positions"]
-    lo, hi = design.estimate_slice
-    c = X[:, n:]  # views of the run's own output block: no copies of a large batch
-    settings = {
-        **_static("options", (options,), options.as_dict),
-        "method": _METHOD,
-        "t_final": setup.t_final,
-        "n_eval": int(setup.t_eval.size),
-        "x0": tuple(float(v) for v in X0[:n]),
-        "c0": tuple(float(v) for v in X0[n:]),
-        "phat0": tuple(float(v) for v in X0[n + lo : n + hi]),
-        "p": {s: float(v) for s, v in zip(names["parameters"], p, strict=True)},
-        "gains": {s: float(v) for s, v in zip(names["gains"], d, strict=True)},
-        "reference": setup.reference_text,
-        "backend": backend,
-        "kernel_key": k.key,
-    }
-    return Trajectory(
-        t=t,
-        x=X[:, :n],
-        c=c,
-        u=U_out[:nf],
-        y=Y,
-        y_d=R[:, positions] if len(positions) else np.empty((nf, 0)),
-        r=R,
-        e=E,
-        phat=c[:, lo:hi],
-        V=V if k.has_lyapunov else None,
-        guard=G,
-        status=status,
-        reason=_reason(
-            status,
-            t_stop,
-            aux,
-            options,
-            _largest_watched(design, names, X_last) if status == Status.STATE_BOUND else "",
-        ),
-        t_stop=t_stop,
-        state_names=names["states"],
-        input_names=names["inputs"],
-        output_names=names["outputs"],
-        controller_names=names["controller"],
-        parameter_names=names["parameters"],
-        true_parameters=tuple(float(v) for v in p),
-        label=label,
-        plant=plant.name,
-        design=design.method,
-        nfev=int(nfev),
-        nsteps=int(nsteps),
-        settings=settings,
-    )
-
-
-def _scalars(setup: _Setup, options: SimOptions) -> tuple:
+def _scalars(setup: RunSetup, options: SimOptions) -> tuple:
     return (
         float(options.rtol),
         setup.atol,
@@ -626,7 +63,13 @@ def _scalars(setup: _Setup, options: SimOptions) -> tuple:
     )
 
 
-# ------------------------------------------------------------------------------ public
+def _checked_options(options: Any) -> SimOptions:
+    options = SimOptions() if options is None else options
+    if not isinstance(options, SimOptions):
+        raise SimulationError(f"options must be a SimOptions; got {type(options).__name__}")
+    return options
+
+
 def simulate(
     design: Design,
     plant: Plant | None = None,
@@ -634,7 +77,7 @@ def simulate(
     reference: Any,
     t_final: float,
     t_eval: Sequence[float] | np.ndarray | None = None,
-    x0: Sequence[float] | np.ndarray,
+    x0: Sequence[float] | np.ndarray | None = None,
     phat0: Sequence[float] | np.ndarray | None = None,
     c0: Sequence[float] | np.ndarray | None = None,
     p: Sequence[float] | Mapping[Any, float] | None = None,
@@ -664,7 +107,9 @@ def simulate(
     t_eval
         Output grid in ``[0, t_final]``, sorted (default 1001 equally spaced points).
     x0
-        Initial plant state.
+        Initial plant state (default ``plant.operating_point``, as in
+        :func:`simulate_batch` and scenario files). It must lie in the plant's
+        declared domain (``plant.domain``), if any.
     phat0
         Initial parameter estimate; overrides the estimate part
         (``design.estimate_slice``) of the controller's initial state.
@@ -679,7 +124,8 @@ def simulate(
         Design constants d, as a full sequence or a mapping overriding
         ``design.gain_values`` by symbol or name.
     options
-        :class:`SimOptions` (tolerances, ZOH period, saturation, stops, disturbance).
+        :class:`SimOptions` (tolerances, ZOH period, saturation, stops, stop events,
+        disturbance, memory budget).
     label
         Free text kept in the trajectory.
     backend
@@ -700,7 +146,10 @@ def simulate(
     ------
     SimulationError
         If an argument is invalid (sizes, values, a callable reference with
-        the numba backend), listing every problem found.
+        the numba backend, a span shorter than ``MIN_SPAN``, a reference that is
+        not finite or not smooth on the span, an initial state outside the
+        plant's domain, outputs over ``options.memory_budget``), listing every
+        problem found.
     adaptrack.codegen.CodegenError
         If the design's expressions cannot be compiled.
 
@@ -719,31 +168,31 @@ def simulate(
     >>> run.status.name, round(float(run.x[-1, 0]), 4)  # exp(-1) = 0.36788
     ('OK', 0.3679)
     """
-    options = SimOptions() if options is None else options
-    if not isinstance(options, SimOptions):
-        raise SimulationError(f"options must be a SimOptions; got {type(options).__name__}")
-    setup = _setup(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
+    options = _checked_options(options)
+    setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
     problems: list[str] = []
-    X0 = _initial(design, plant, x0, c0, phat0, problems)
-    pv = _by_symbol(p, plant.parameter_symbols, plant.true_values, "p", problems)
-    dv = _by_symbol(gains, design.gain_symbols, design.gain_values, "gains", problems)
+    X0 = initial_state(design, plant, x0, c0, phat0, problems)
+    pv = by_symbol(p, plant.parameter_symbols, plant.true_values, "p", problems)
+    dv = by_symbol(gains, design.gain_symbols, design.gain_values, "gains", problems)
     for name, arr in (("p", pv), ("gains", dv)):
         if arr is not None and arr.ndim != 1:
             problems.append(f"{name} must be one vector; got shape {arr.shape}")
     if problems:
         raise SimulationError("; ".join(problems))
+    assert X0 is not None and pv is not None and dv is not None
+    check_memory(setup, 1, options)
+    check_initial_states(setup, X0)
     k = setup.kernels
     nt = setup.t_eval.size
     X_out = np.full((nt, k.n_closed_loop), np.nan)
     U_out = np.full((nt, k.n_inputs), np.nan)
     X_last = np.empty(k.n_closed_loop)
     aux = np.zeros(4)
-    pv = _kernel_array(pv)
-    dv = _kernel_array(dv)
+    pv = kernel_array(pv)
+    dv = kernel_array(dv)
     with np.errstate(all="ignore"):
-        integrate = k.integrate if options.engine == "generic" else k.integrate_specialized
-        status, t_stop, n_filled, nfev, nsteps = integrate(
+        status, t_stop, n_filled, nfev, nsteps = k.integrator(options.engine).integrate(
             0.0,
             setup.t_final,
             X0,
@@ -756,25 +205,22 @@ def simulate(
             X_last,
             aux,
         )
-    return _trajectory(
-        setup,
-        design,
-        options,
-        label,
-        backend,
-        X_out,
-        U_out,
-        aux,
-        X0,
-        pv,
-        dv,
-        status,
-        t_stop,
-        n_filled,
-        nfev,
-        nsteps,
-        X_last,
+    run = RunOutput(
+        label=label,
+        X0=X0,
+        p=pv,
+        d=dv,
+        X_out=X_out,
+        U_out=U_out,
+        X_last=X_last,
+        aux=aux,
+        status=status,
+        t_stop=t_stop,
+        n_filled=n_filled,
+        nfev=nfev,
+        nsteps=nsteps,
     )
+    return trajectory(setup, design, options, backend, run)
 
 
 @contextlib.contextmanager
@@ -790,7 +236,7 @@ def _small_pages() -> Iterator[None]:
     try:
         from numpy._core import multiarray as _ma  # NumPy >= 2
     except ImportError:  # pragma: no cover - NumPy 1.x
-        from numpy.core import multiarray as _ma
+        from numpy.core import multiarray as _ma  # type: ignore[no-redef]
     switch = getattr(_ma, "_set_madvise_hugepage", None)
     if switch is None:  # pragma: no cover
         yield
@@ -803,8 +249,19 @@ def _small_pages() -> Iterator[None]:
 
 
 def _rows(value: Any, width: int, what: str, problems: list[str]) -> np.ndarray | None:
-    arr = _vector(value, width, what, problems)
+    arr = vector(value, width, what, problems)
     if arr is None:
+        shape = np.shape(value) if not isinstance(value, Mapping) else None
+        if shape and len(shape) == 1 and width == 1 and shape[0] > 1:
+            problems[-1] += (
+                f"; for {shape[0]} runs of a 1-entry vector pass shape ({shape[0]}, 1), "
+                "e.g. numpy.asarray(values)[:, None]"
+            )
+        elif shape and len(shape) == 1 and width > 1 and shape[0] % width == 0:
+            problems[-1] += (
+                f"; one row per run: shape (N, {width}), e.g. "
+                f"numpy.asarray(values).reshape(-1, {width})"
+            )
         return None
     return arr.reshape(-1, width) if arr.ndim == 2 else arr.reshape(1, width)
 
@@ -816,15 +273,16 @@ def simulate_batch(
     reference: Any,
     t_final: float,
     t_eval: Sequence[float] | np.ndarray | None = None,
-    x0s: Sequence[Any] | np.ndarray | None = None,
-    phat0s: Sequence[Any] | np.ndarray | None = None,
-    c0s: Sequence[Any] | np.ndarray | None = None,
-    ps: Sequence[Any] | np.ndarray | None = None,
-    gainss: Sequence[Any] | np.ndarray | None = None,
+    x0: Sequence[Any] | np.ndarray | None = None,
+    phat0: Sequence[Any] | np.ndarray | None = None,
+    c0: Sequence[Any] | np.ndarray | None = None,
+    p: Sequence[Any] | np.ndarray | None = None,
+    gains: Sequence[Any] | np.ndarray | None = None,
     options: SimOptions | None = None,
     labels: Sequence[str] | None = None,
     backend: str = "numba",
     cache_dir: str | os.PathLike[str] | None = None,
+    **legacy: Any,
 ) -> list[Trajectory]:
     """Simulate N runs of one closed loop in parallel (numba ``prange``), one Trajectory each.
 
@@ -837,18 +295,22 @@ def simulate_batch(
     ----------
     design, plant, reference, t_final, t_eval, options, backend, cache_dir
         As in :func:`simulate`.
-    x0s
-        (N, n) initial plant states, or one (n,) for all (default ``plant.operating_point``).
-    phat0s
+    x0
+        (N, n) initial plant states, or one (n,) for all (default
+        ``plant.operating_point``, as in :func:`simulate`).
+    phat0
         (N, q) initial estimates (the ``design.estimate_slice`` part of c), or one (q,).
-    c0s
+    c0
         (N, nc) initial controller states, or one (default ``design.controller_init``).
-    ps
+    p
         (N, len(p)) true parameters, or one (default ``plant.true_values``).
-    gainss
+    gains
         (N, len(d)) design constants, or one (default ``design.gain_values``).
     labels
         One label per run (default ``"run <i>"``).
+    **legacy
+        The earlier spellings ``x0s``, ``phat0s``, ``c0s``, ``ps``, ``gainss`` of the
+        keywords above, still accepted with a ``DeprecationWarning``.
 
     Returns
     -------
@@ -858,44 +320,85 @@ def simulate_batch(
     Raises
     ------
     SimulationError
-        If an argument is invalid or the per-run arrays disagree about N.
+        If an argument is invalid (with a shape hint for per-run arrays), the
+        per-run arrays disagree about N, or as in :func:`simulate`.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from adaptrack import Plant
+    >>> from adaptrack.synthesis._design import Design
+    >>> x, u, k = sp.symbols("x u k", real=True)
+    >>> plant = Plant(name="int", states=(x,), inputs=(u,), rhs=(u,), outputs=(x,))
+    >>> design = Design(method="p", plant=plant, controller_states=(), controller_init=(),
+    ...     reference_symbols=(), reference_orders=(), gain_symbols=(k,), gain_values=(1.0,),
+    ...     control=sp.ImmutableMatrix([-k * x]), controller_rhs=sp.ImmutableMatrix(0, 1, []),
+    ...     error=sp.ImmutableMatrix([x]), lyapunov=x**2, guard=sp.Integer(1))
+    >>> runs = simulate_batch(design, reference=None, t_final=1.0, x0=[[1.0], [2.0]],
+    ...                       backend="numpy")
+    >>> [round(float(r.x[-1, 0]), 4) for r in runs]  # x0 exp(-1)
+    [0.3679, 0.7358]
     """
-    options = SimOptions() if options is None else options
-    if not isinstance(options, SimOptions):
-        raise SimulationError(f"options must be a SimOptions; got {type(options).__name__}")
-    setup = _setup(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
+    per_run = {"x0": x0, "phat0": phat0, "c0": c0, "p": p, "gains": gains}
+    spelled = {name: name for name in per_run}  # as the caller wrote it, for messages
+    unknown = sorted(set(legacy) - set(_PLURALS))
+    if unknown:
+        raise SimulationError(
+            f"simulate_batch() got unexpected keyword(s) {', '.join(unknown)}; the per-run "
+            "keywords are x0, phat0, c0, p, gains, labels"
+        )
+    for old, value in legacy.items():
+        name = _PLURALS[old]
+        warnings.warn(
+            f"simulate_batch({old}=...) is now {name}=..., as in simulate",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        if per_run[name] is not None:
+            raise SimulationError(f"give {name}= or {old}=, not both")
+        per_run[name] = value
+        spelled[name] = old
+    x0, phat0, c0, p, gains = (per_run[k] for k in ("x0", "phat0", "c0", "p", "gains"))
+    options = _checked_options(options)
+    setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
     k = setup.kernels
     n, nc = k.n_states, k.n_controller
     lo, hi = design.estimate_slice
     problems: list[str] = []
     given = {
-        "x0s": _rows(plant.operating_point if x0s is None else x0s, n, "x0s", problems),
-        "c0s": _rows(design.controller_init if c0s is None else c0s, nc, "c0s", problems),
-        "phat0s": None if phat0s is None else _rows(phat0s, hi - lo, "phat0s", problems),
-        "ps": _rows(plant.true_values if ps is None else ps, k.n_parameters, "ps", problems),
-        "gainss": _rows(
-            design.gain_values if gainss is None else gainss, k.n_gains, "gainss", problems
+        "x0": _rows(plant.operating_point if x0 is None else x0, n, spelled["x0"], problems),
+        "c0": _rows(design.controller_init if c0 is None else c0, nc, spelled["c0"], problems),
+        "phat0": None if phat0 is None else _rows(phat0, hi - lo, spelled["phat0"], problems),
+        "p": _rows(plant.true_values if p is None else p, k.n_parameters, spelled["p"], problems),
+        "gains": _rows(
+            design.gain_values if gains is None else gains, k.n_gains, spelled["gains"], problems
         ),
     }
     if problems:
         raise SimulationError("; ".join(problems))
     sizes = {name: a.shape[0] for name, a in given.items() if a is not None and a.shape[0] != 1}
+    sizes = {spelled[name]: size for name, size in sizes.items()}
     if len(set(sizes.values())) > 1:
         raise SimulationError(f"per-run arrays disagree about the number of runs: {sizes}")
     N = next(iter(sizes.values()), 1)
+    x0s, c0s, ps, ds = (given[k] for k in ("x0", "c0", "p", "gains"))
+    assert x0s is not None and c0s is not None and ps is not None and ds is not None
 
     def full(a: np.ndarray) -> np.ndarray:
         return np.broadcast_to(a, (N, a.shape[1])).astype(np.float64, order="C", copy=True)
 
-    C0 = full(given["c0s"]).copy()
-    if given["phat0s"] is not None:
-        C0[:, lo:hi] = full(given["phat0s"])
-    X0s = _kernel_array(np.concatenate([full(given["x0s"]), C0], axis=1))
-    Ps = full(given["ps"])
-    Ds = full(given["gainss"])
+    C0 = full(c0s).copy()
+    phat0s = given["phat0"]
+    if phat0s is not None:
+        C0[:, lo:hi] = full(phat0s)
+    X0s = kernel_array(np.concatenate([full(x0s), C0], axis=1))
+    Ps = full(ps)
+    Ds = full(ds)
     if labels is not None and len(labels) != N:
         raise SimulationError(f"labels has {len(labels)} entries for {N} runs")
+    check_memory(setup, N, options)
+    check_initial_states(setup, X0s)
     nt = setup.t_eval.size
     # np.empty: the kernel writes every row a run reaches (only those are read), and
     # the pages are first touched by the worker threads, not here
@@ -912,8 +415,7 @@ def simulate_batch(
     infos = np.zeros((N, 4), dtype=np.int64)
     t_stops = np.zeros(N)
     with np.errstate(all="ignore"):
-        batch = k.integrate_batch if options.engine == "generic" else k.integrate_batch_specialized
-        batch(
+        k.integrator(options.engine).integrate_batch(
             0.0,
             setup.t_final,
             X0s,
@@ -934,25 +436,27 @@ def simulate_batch(
             Gs,
         )
     return [
-        _trajectory(
+        trajectory(
             setup,
             design,
             options,
-            labels[i] if labels is not None else f"run {i}",
             backend,
-            X_outs[i],
-            U_outs[i],
-            auxs[i],
-            X0s[i],
-            Ps[i],
-            Ds[i],
-            infos[i, 0],
-            t_stops[i],
-            infos[i, 1],
-            infos[i, 2],
-            infos[i, 3],
-            X_lasts[i],
-            (Rs[i], Ys[i], Es[i], Vs[i], Gs[i]),
+            RunOutput(
+                label=labels[i] if labels is not None else f"run {i}",
+                X0=X0s[i],
+                p=Ps[i],
+                d=Ds[i],
+                X_out=X_outs[i],
+                U_out=U_outs[i],
+                X_last=X_lasts[i],
+                aux=auxs[i],
+                status=infos[i, 0],
+                t_stop=t_stops[i],
+                n_filled=infos[i, 1],
+                nfev=infos[i, 2],
+                nsteps=infos[i, 3],
+                signals=(Rs[i], Ys[i], Es[i], Vs[i], Gs[i]),
+            ),
         )
         for i in range(N)
     ]

@@ -1,0 +1,133 @@
+"""The one-line reason of a run that stopped early (:func:`stop_reason`)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ._options import SimOptions
+from ._trajectory import Status
+
+if TYPE_CHECKING:
+    from ..synthesis._design import Design
+
+__all__ = ["stop_reason", "zero_dynamics_states"]
+
+# plant states listed in a reason; more are summarised by the largest
+_STATES_SHOWN = 6
+
+
+def zero_dynamics_states(design: Design) -> tuple[str, ...]:
+    """Names of the design's zero-dynamics coordinates z2 (empty for most methods).
+
+    Read from the design's options (the input-output methods record them there);
+    the one place the simulator looks at method-specific options.
+    """
+    return tuple((design.options.get("zero_dynamics") or {}).get("z2", ()))
+
+
+def _largest_watched(design: Design, names: dict[str, Any], X_last: np.ndarray) -> str:
+    """Which watched entry (plant state or estimate) is largest at the stop, as words."""
+    n = len(names["states"])
+    lo, hi = design.estimate_slice
+    watched = [(abs(float(X_last[i])), names["states"][i]) for i in range(n)]
+    watched += [(abs(float(X_last[n + j])), names["controller"][j]) for j in range(lo, hi)]
+    if not watched:
+        return ""
+    value, name = max(watched)
+    text = f" (largest: {name} = {value:.3g}"
+    if name in zero_dynamics_states(design):
+        text += ", a zero-dynamics coordinate z2: the zero dynamics diverged"
+    return text + ")"
+
+
+def _state_at_stop(states: Sequence[str], X_last: np.ndarray) -> str:
+    """`` (state at the stop: x1 = ..., x2 = ...)``, the plant states by name."""
+    n = len(states)
+    if n == 0:
+        return ""
+    shown = [f"{states[i]} = {float(X_last[i]):.4g}" for i in range(min(n, _STATES_SHOWN))]
+    if n > _STATES_SHOWN:
+        i = int(np.nanargmax(np.abs(X_last[:n]))) if np.any(np.isfinite(X_last[:n])) else 0
+        shown.append(f"...; largest {states[i]} = {float(X_last[i]):.4g}")
+    return " (state at the stop: " + ", ".join(shown) + ")"
+
+
+def stop_reason(
+    status: Status,
+    t_stop: float,
+    aux: np.ndarray,
+    options: SimOptions,
+    *,
+    design: Design,
+    names: dict[str, Any],
+    X_last: np.ndarray,
+    stop_names: Sequence[str],
+    n_domain: int,
+) -> str:
+    """One line: what stopped the run, when, the values involved and the state there.
+
+    Parameters
+    ----------
+    status
+        How the run ended (empty reason for OK).
+    t_stop
+        Time of the stop.
+    aux
+        The integrator's aux slots: last step, offending value, previous guard (or
+        the stop function's index), time of the previous step.
+    options
+        The run's options (bounds and tolerances quoted in the reason).
+    design, names, X_last
+        The design, the run's names (``states``, ``controller``) and the closed-loop
+        state at the stop, to name the state.
+    stop_names, n_domain
+        The stop functions' names, the first ``n_domain`` of them the model's domain.
+    """
+    h, value, previous, t_old = (float(v) for v in aux[:4])
+    if status == Status.OK:
+        return ""
+    state = _state_at_stop(names["states"], X_last)
+    if status == Status.STATE_BOUND:
+        return (
+            f"state norm {value:.3g} exceeded bound {options.state_bound:g} at "
+            f"t = {t_stop:.9g}{_largest_watched(design, names, X_last)}"
+        )
+    if status == Status.EVENT:
+        k = int(previous)
+        if k < n_domain:
+            return (
+                f"the state left the model's domain at t = {t_stop:.9g}: {stop_names[k]} no "
+                f"longer holds (the expression is {value:.3g}){state}"
+            )
+        return f"stop event {stop_names[k]} at t = {t_stop:.9g} (value {value:.3g}){state}"
+    if status == Status.SINGULAR:
+        if abs(value) < options.guard_min:
+            return (
+                f"|guard| = {abs(value):.3g} fell below guard_min = {options.guard_min:g} "
+                f"at t = {t_stop:.9g}{state}"
+            )
+        return (
+            f"guard changed sign from {previous:.3g} at t = {t_old:.9g} to {value:.3g} at "
+            f"t = {t_stop:.9g} (it crossed zero){state}"
+        )
+    if status == Status.NON_FINITE:
+        if math.isfinite(value) and value > 0:
+            return (
+                f"a NaN/inf in the closed-loop derivative after t = {t_stop:.9g}: steps "
+                f"shrunk to {h:.3g} (minimum {value:.3g}) without avoiding it{state}"
+            )
+        if not math.isfinite(value) and value != 0:
+            return f"the guard evaluated to {value} at t = {t_stop:.9g}{state}"
+        return f"a NaN/inf in the closed-loop derivative at t = {t_stop:.9g}{state}"
+    if status == Status.STEP_TOO_SMALL:
+        return (
+            f"step size {h:.3g} fell below the minimum {value:.3g} at t = {t_stop:.9g} "
+            f"(rtol = {options.rtol:g}, atol = {options.atol}){state}: the closed loop is "
+            "probably stiff (high gain: large poles, adaptation gain or P1); lower the gains, "
+            "loosen rtol/atol, or sample the control (SimOptions(Ts=...))"
+        )
+    return f"the step budget max_steps = {options.max_steps} was used up at t = {t_stop:.9g}"
