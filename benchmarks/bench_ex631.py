@@ -47,7 +47,7 @@ T_EVAL = np.linspace(0.0, T_FINAL, 1001)
 
 
 def hand_rhs():
-    """The closed loop typed in from (6.3.39)-(6.3.47) (MATH.md signs), P1 as the state."""
+    """The closed loop typed in from (6.3.39)-(6.3.47) (adaptrack's signs), P1 as the state."""
     ks, J, p_true = 100.0, 1.0, (9.8, 1.0)
     kg = companion_gains(poles=(-10.0,) * 4)
     A1 = companion_matrix(kg)
@@ -166,8 +166,8 @@ def main() -> None:
         reference=ref,
         t_final=T_FINAL,
         t_eval=T_EVAL,
-        x0s=[x0] * 2,
-        phat0s=phat0s[:2],
+        x0=[x0] * 2,
+        phat0=phat0s[:2],
         options=opts,
     )  # compile the batch kernel first
     batch_s, runs = best(
@@ -176,8 +176,8 @@ def main() -> None:
             reference=ref,
             t_final=T_FINAL,
             t_eval=T_EVAL,
-            x0s=[x0] * args.batch,
-            phat0s=phat0s,
+            x0=[x0] * args.batch,
+            phat0=phat0s,
             options=opts,
         ),
         1,

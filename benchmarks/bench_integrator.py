@@ -1,6 +1,6 @@
 """Speed of one closed-loop run: SciPy + lambdified NumPy RHS vs the compiled loop, and batches.
 
-The loop is the 22-state closed loop of PERFORMANCE.md: the Ex 6.3.1 flexible
+The loop is the 22-state closed loop of the speed measurements: the Ex 6.3.1 flexible
 joint (4 states) under an Algorithm-I-style adaptive feedback-linearizing
 controller built here by hand (2 parameter estimates, the full 4 x 4 matrix P1
 with P1' = P1 A1^T + A1 P1 + (a0 + 1) I + D D^T, phat' = Gamma^-1 Y_x^T P1^-1 e),
@@ -255,8 +255,8 @@ def _bench(args: argparse.Namespace, cache: str) -> None:
         reference=ref,
         t_final=T_FINAL,
         t_eval=grid,
-        x0s=x0,
-        phat0s=phat0s,
+        x0=x0,
+        phat0=phat0s,
         options=opts,
         cache_dir=cache,
     )

@@ -201,8 +201,8 @@ def measure(repeats: int, batch: int, log) -> dict:
             reference=ref,
             t_final=T_FINAL,
             t_eval=T_EVAL,
-            x0s=[x0] * k,
-            phat0s=phat0s[:k],
+            x0=[x0] * k,
+            phat0=phat0s[:k],
             options=opts,
         )
 
