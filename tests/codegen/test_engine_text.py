@@ -63,3 +63,42 @@ def test_bind_turns_the_loop_parameters_into_the_module_functions():
 def test_unknown_template_is_refused():
     with pytest.raises(KeyError, match="no integrator template 'nope'"):
         _engine.text("nope")
+
+
+def test_kernels_integrator_picks_an_engine():
+    import numpy as np
+    import sympy as sp
+
+    from adaptrack import Plant
+    from adaptrack.codegen import CodegenError, Integrator, compile_kernels
+    from adaptrack.synthesis._design import Design
+
+    x, u = sp.symbols("x u", real=True)
+    plant = Plant(name="int", states=(x,), inputs=(u,), rhs=(u,), outputs=(x,))
+    design = Design(
+        method="p",
+        plant=plant,
+        controller_states=(),
+        controller_init=(),
+        reference_symbols=(),
+        reference_orders=(),
+        gain_symbols=(),
+        gain_values=(),
+        control=sp.ImmutableMatrix([-x]),
+        controller_rhs=sp.ImmutableMatrix(0, 1, []),
+        error=sp.ImmutableMatrix([x]),
+        lyapunov=None,
+        guard=sp.Integer(1),
+    )
+    k = compile_kernels(
+        design, reference=sp.ImmutableMatrix(0, 1, []), stops=(x - 0.5,), backend="numpy"
+    )
+    assert k.n_stops == 1
+    out = np.empty(1)
+    k.stops(0.0, np.array([2.0]), out)
+    assert out[0] == 1.5
+    generic, special = k.integrator("generic"), k.integrator("specialized")
+    assert isinstance(generic, Integrator) and generic.integrate is k.integrate
+    assert special.integrate is k.integrate_specialized
+    with pytest.raises(CodegenError, match="engine must be one of generic, specialized"):
+        k.integrator("fast")

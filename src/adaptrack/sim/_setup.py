@@ -54,7 +54,7 @@ _REFERENCE_PROBES = 257
 # reused while its entry lives); Designs, Plants, References and SimOptions are
 # immutable, a mutable SymPy matrix as the reference is not cached.
 _STATIC: OrderedDict[tuple[Any, ...], tuple[tuple[Any, ...], Any]] = OrderedDict()
-_STATIC_SIZE = 32
+_STATIC_SIZE = 48  # six entries per design (reference, stops, kernels, check, labels, options)
 
 
 def cached(tag: str, objects: tuple[Any, ...], build: Callable[[], Any]) -> Any:
