@@ -29,26 +29,13 @@ from ._cache import (
 )
 from ._fused import fused_source
 from ._printer import CodegenError, KernelSpec, RenderedKernel, lower_kernel
-from ._specs import dims_of, sizes_of
+from ._specs import KERNEL_NAMES, dims_of, sizes_of
 
 if TYPE_CHECKING:
     from ..model import Plant
     from ..synthesis._design import Design
 
 __all__ = ["numba_kernels"]
-
-_KERNEL_NAMES = (
-    "reference",
-    "disturbance",
-    "plant_rhs",
-    "control",
-    "controller_rhs",
-    "error",
-    "lyapunov",
-    "guard",
-    "output",
-    "stops",
-)
 
 
 def _write(path: Path, source: str) -> None:
@@ -239,7 +226,7 @@ def numba_kernels(
     path = directory / f"{PREFIX}{key}.py"
     _write(path, source)
     module = import_module_file(path, f"{PREFIX}{key}")
-    funcs = {name: getattr(module, name) for name in _KERNEL_NAMES}
+    funcs = {name: getattr(module, name) for name in KERNEL_NAMES}
     # the specialized engine: this module's own step loop, the kernels inlined (compiled
     # on first use, per design)
     funcs["integrate_specialized"] = module.integrate

@@ -16,22 +16,10 @@ import sympy as sp
 
 from . import _engine
 from ._printer import CodegenError, KernelSpec, NumPyExactPrinter
-from ._specs import dims_of
+from ._specs import KERNEL_NAMES, dims_of
 
 __all__ = ["callable_reference", "missing_reference", "numpy_kernels"]
 
-_KERNEL_NAMES = (
-    "reference",
-    "disturbance",
-    "plant_rhs",
-    "control",
-    "controller_rhs",
-    "error",
-    "lyapunov",
-    "guard",
-    "output",
-    "stops",
-)
 _SIGNATURE_NAMES = (
     "RHS_SIG",
     "CONTROL_SIG",
@@ -124,7 +112,7 @@ def numpy_kernels(
     for name in ("compose", "signals"):
         exec(compile(_engine.text(name), f"<adaptrack {name}>", "exec"), specialized)
     exec(compile(bound, "<adaptrack specialized integrator>", "exec"), specialized)
-    funcs = {name: namespace[name] for name in _KERNEL_NAMES}
+    funcs = {name: namespace[name] for name in KERNEL_NAMES}
     fns = tuple(
         namespace[name] for name in ("_rhs_into", "_control_into", "_guard_at", "_stops_at")
     )

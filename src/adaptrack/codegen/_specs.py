@@ -35,10 +35,24 @@ if TYPE_CHECKING:
     from ..model import Plant
     from ..synthesis._design import Design
 
-__all__ = ["TIME", "as_column", "dims_of", "kernel_specs", "sizes_of"]
+__all__ = ["KERNEL_NAMES", "TIME", "as_column", "dims_of", "kernel_specs", "sizes_of"]
 
 #: the time symbol references and disturbances are written in
 TIME = sp.Symbol("t", real=True)
+
+#: the kernels of every design module (the module docstring), as Kernels fields
+KERNEL_NAMES = (
+    "reference",
+    "disturbance",
+    "plant_rhs",
+    "control",
+    "controller_rhs",
+    "error",
+    "lyapunov",
+    "guard",
+    "output",
+    "stops",
+)
 
 
 def as_column(value: Any, what: str, problems: list[str]) -> sp.ImmutableMatrix | None:
