@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -9,8 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _tolerances import ROUNDING_RTOL
 from adaptrack._errors import AnalysisError
-from adaptrack.analysis import SLACK_FACTOR, LyapunovCheck, lyapunov_check
+from adaptrack.analysis import MIN_SAMPLES, SLACK_FACTOR, LyapunovCheck, lyapunov_check
 from adaptrack.sim._trajectory import Status, Trajectory
 
 # solver tolerances typical of an adaptrack run; the slack they give is
@@ -58,7 +60,7 @@ def test_an_injected_bump_is_flagged():
     assert check.checked and check.ok is False
     assert check.max_increase == pytest.approx(1e-3, rel=0.05)
     assert check.t_max_increase == pytest.approx(8.0, abs=0.1)
-    assert check.slack == pytest.approx(SLACK_FACTOR * (ATOL + RTOL * 1.0), rel=1e-12)
+    assert check.slack == pytest.approx(SLACK_FACTOR * (ATOL + RTOL * 1.0), rel=ROUNDING_RTOL)
 
 
 def test_monotone_v_with_rounding_noise_passes():
@@ -85,8 +87,34 @@ def test_constant_v_never_rises():
 
 def test_non_adaptive_run_is_not_checked():
     check = lyapunov_check(_traj(T, None))
-    assert check == LyapunovCheck(checked=False, max_increase=None, ok=None)
-    assert all(v is None for k, v in check.to_dict().items() if k != "checked")
+    assert check == LyapunovCheck(
+        checked=False, reason="no Lyapunov function (the design is not adaptive)"
+    )
+    assert all(v is None for k, v in check.to_dict().items() if k not in ("checked", "reason"))
+
+
+@pytest.mark.parametrize("n", [1, 2, MIN_SAMPLES - 1])
+def test_too_few_samples_are_not_checked_not_ok(n):
+    # a run that stopped after its first output times: a falling V over n < MIN_SAMPLES
+    # samples is no evidence (issue: a run stopped at t = 0.0044 s reported ok = True)
+    t = np.linspace(0.0, 0.0044, n)
+    traj = dataclasses.replace(
+        _traj(t, np.exp(-t)), status=Status.SINGULAR, reason="beta_hat", t_stop=0.0044
+    )
+    check = lyapunov_check(traj)
+    assert check.checked is False and check.ok is None and check.max_increase is None
+    assert check.samples == n and f"only {n} samples" in check.reason
+    assert "stopped at t = 0.0044" in check.reason
+
+
+def test_a_stopped_run_with_enough_samples_is_checked_on_its_part():
+    t = np.linspace(0.0, 1.0, MIN_SAMPLES)
+    V = np.exp(-t)
+    V[-1] = V[0] + 1.0  # a rise of 1 at the last sample before the stop
+    traj = dataclasses.replace(_traj(t, V), status=Status.STATE_BOUND, t_stop=1.0)
+    check = lyapunov_check(traj, rtol=RTOL, atol=ATOL)
+    assert check.checked and check.samples == MIN_SAMPLES and check.ok is False
+    assert check.max_increase == pytest.approx(1.0 + V[0] - np.exp(-t[-2]), rel=ROUNDING_RTOL)
 
 
 def test_tolerances_come_from_settings_then_arguments_then_defaults():
@@ -109,13 +137,13 @@ def test_vector_atol_counts_by_its_largest_entry():
         _traj(T, np.exp(-T), solver_settings={"rtol": 0.0, "atol": [1e-9, 3e-8]})
     )
     assert check.atol == 3e-8
-    assert check.slack == pytest.approx(SLACK_FACTOR * 3e-8, rel=1e-12)
+    assert check.slack == pytest.approx(SLACK_FACTOR * 3e-8, rel=ROUNDING_RTOL)
 
 
 def test_slack_scales_with_the_size_of_v():
     check = lyapunov_check(_traj(T, 1e4 * np.exp(-T)))
     assert check.max_abs_V == 1e4
-    assert check.slack == pytest.approx(SLACK_FACTOR * (ATOL + RTOL * 1e4), rel=1e-12)
+    assert check.slack == pytest.approx(SLACK_FACTOR * (ATOL + RTOL * 1e4), rel=ROUNDING_RTOL)
 
 
 def test_non_finite_v_fails():
@@ -138,7 +166,7 @@ def test_to_dict_is_json_ready():
 
 
 @settings(max_examples=100, deadline=None, print_blob=True)
-@given(st.lists(st.floats(-1e3, 1e3), min_size=2, max_size=30))
+@given(st.lists(st.floats(-1e3, 1e3), min_size=MIN_SAMPLES, max_size=30))
 def test_max_increase_matches_the_definition(values):
     V = np.array(values)
     t = np.arange(V.size, dtype=float)

@@ -23,6 +23,8 @@ METRIC_KEYS = {
     "design",
     "status",
     "status_reason",
+    "complete",
+    "t_stop",
     "rms_e1",
     "rms_e1_tail",
     "max_abs_e1_tail",

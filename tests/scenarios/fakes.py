@@ -6,7 +6,7 @@ import numpy as np
 
 from adaptrack.analysis import lyapunov_check, metrics
 from adaptrack.scenarios import RunResult, ScenarioResult, parse_scenario
-from adaptrack.scenarios._claims import evaluate_claim
+from adaptrack.scenarios._checks import evaluate_claim
 from adaptrack.sim._trajectory import Status, Trajectory
 
 SCENARIO = """
@@ -105,7 +105,7 @@ def trajectory(
 
 
 def run_result(spec, traj: Trajectory) -> RunResult:
-    from adaptrack.scenarios._run import _extra
+    from adaptrack.analysis import extra_metrics
 
     m = metrics(traj)
     return RunResult(
@@ -113,7 +113,7 @@ def run_result(spec, traj: Trajectory) -> RunResult:
         design=None,
         trajectory=traj,
         metrics=m,
-        extra=_extra(traj, m),
+        extra=extra_metrics(traj, m),
         lyapunov=lyapunov_check(traj),
         seconds=0.01,
         kernel_key="fake",

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import pytest
 
-from adaptrack.scenarios import HOLDS, NOT_HOLDS, UNCLEAR, parse_scenario
-from adaptrack.scenarios._claims import evaluate_claim
+from adaptrack.scenarios import Verdict, parse_scenario
+from adaptrack.scenarios._checks import evaluate_claim
 from adaptrack.sim._trajectory import Status
 from scenarios.fakes import SCENARIO, fake_result, run_result, trajectory
 
@@ -18,7 +19,12 @@ def _verdicts(result):
 
 def test_good_runs_hold_and_manual_is_ambiguous():
     r = fake_result(good=True)
-    assert _verdicts(r) == {"conv": HOLDS, "better": HOLDS, "lyap": HOLDS, "look": UNCLEAR}
+    assert _verdicts(r) == {
+        "conv": Verdict.HOLDS,
+        "better": Verdict.HOLDS,
+        "lyap": Verdict.HOLDS,
+        "look": Verdict.AMBIGUOUS,
+    }
     look = next(c for c in r.claims if c.claim.id == "look")
     assert "a matter of taste" in look.summary
     assert look.values["ad phat0=2"]["final_phat"] == pytest.approx([1.0], abs=1e-3)
@@ -27,7 +33,7 @@ def test_good_runs_hold_and_manual_is_ambiguous():
 def test_bad_runs_do_not_hold_with_numbers():
     r = fake_result(good=False)
     v = _verdicts(r)
-    assert v["conv"] == NOT_HOLDS and v["better"] == NOT_HOLDS
+    assert v["conv"] == Verdict.DOES_NOT_HOLD and v["better"] == Verdict.DOES_NOT_HOLD
     conv = next(c for c in r.claims if c.claim.id == "conv")
     assert "ad phat0=2: max_abs_e1_tail = " in conv.summary and "required < 0.001" in conv.summary
     assert conv.values["max_abs_e1_tail"]["ad phat0=2"] > 1e-3
@@ -35,8 +41,11 @@ def test_bad_runs_do_not_hold_with_numbers():
 
 def test_records_have_the_contract_keys():
     rec = fake_result().claim_records()
-    assert [set(x) for x in rec] == [{"scenario", "claim", "verdict", "evidence"}] * 4
+    assert [set(x) for x in rec] == [{"scenario", "claim", "role", "verdict", "evidence"}] * 4
     assert rec[0]["scenario"] == "fake" and rec[0]["claim"] == "conv"
+    # serialised as plain strings, the values of the enums
+    assert [type(x["verdict"]) for x in rec] == [str] * 4 and rec[0]["role"] == "thesis"
+    assert json.loads(json.dumps(rec))[0]["verdict"] == "holds"
     assert rec[0]["evidence"]["claim_text"] == "the error converges"
 
 
@@ -53,11 +62,13 @@ def test_a_stopped_run_does_not_converge():
     s = parse_scenario(SCENARIO)
     runs = _runs(s, **{"ad phat0=5": {"status": Status.STATE_BOUND}})
     conv = evaluate_claim(next(c for c in s.claims if c.id == "conv"), runs)
-    assert conv.verdict == NOT_HOLDS and "stopped: STATE_BOUND: diverged" in conv.summary
+    assert (
+        conv.verdict == Verdict.DOES_NOT_HOLD and "stopped: STATE_BOUND: diverged" in conv.summary
+    )
     # b diverging makes a look better, not worse
     better = next(c for c in s.claims if c.id == "better")
     runs = _runs(s, fixed={"status": Status.STATE_BOUND})
-    assert evaluate_claim(better, runs).verdict == HOLDS
+    assert evaluate_claim(better, runs).verdict == Verdict.HOLDS
 
 
 def test_lyapunov_rise_is_caught():
@@ -69,28 +80,31 @@ def test_lyapunov_rise_is_caught():
     V[300:] += 1.0
     runs[spec.label] = run_result(spec, dataclasses.replace(traj, V=V))
     lyap = evaluate_claim(next(c for c in s.claims if c.id == "lyap"), runs)
-    assert lyap.verdict == NOT_HOLDS and "max rise" in lyap.summary
+    assert lyap.verdict == Verdict.DOES_NOT_HOLD and "max rise" in lyap.summary
 
 
 @pytest.mark.parametrize(
     "check,verdict",
     [
-        ('{ kind = "tail_rms_below", run = "fixed", value = 1.0 }', HOLDS),
-        ('{ kind = "tail_rms_below", runs = "all", value = 1e-6 }', NOT_HOLDS),
-        ('{ kind = "metric_above", runs = "fixed", metric = "rms_e1_tail", above = 0.01 }', HOLDS),
+        ('{ kind = "tail_rms_below", run = "fixed", value = 1.0 }', Verdict.HOLDS),
+        ('{ kind = "tail_rms_below", runs = "all", value = 1e-6 }', Verdict.DOES_NOT_HOLD),
+        (
+            '{ kind = "metric_above", runs = "fixed", metric = "rms_e1_tail", above = 0.01 }',
+            Verdict.HOLDS,
+        ),
         (
             '{ kind = "metric_below", runs = "all-nonadaptive", metric = "max_abs_e2_tail", '
             "below = 1e-6 }",
-            NOT_HOLDS,
+            Verdict.DOES_NOT_HOLD,
         ),
-        ('{ kind = "bounded", runs = "all", signal = "x", below = 10.0 }', HOLDS),
-        ('{ kind = "parameters_converge", runs = "ad", rtol = 0.01 }', HOLDS),
-        ('{ kind = "parameters_converge", runs = "fixed", rtol = 0.01 }', UNCLEAR),
-        ('{ kind = "lyapunov_ok", runs = "fixed" }', UNCLEAR),
+        ('{ kind = "bounded", runs = "all", signal = "x", below = 10.0 }', Verdict.HOLDS),
+        ('{ kind = "parameters_converge", runs = "ad", rtol = 0.01 }', Verdict.HOLDS),
+        ('{ kind = "parameters_converge", runs = "fixed", rtol = 0.01 }', Verdict.NOT_CHECKED),
+        ('{ kind = "lyapunov_ok", runs = "fixed" }', Verdict.NOT_CHECKED),
         (
             '{ kind = "all_of", checks = [{ kind = "lyapunov_ok", runs = "ad" }, '
             '{ kind = "tail_rms_below", runs = "fixed", value = 1e-9 }] }',
-            NOT_HOLDS,
+            Verdict.DOES_NOT_HOLD,
         ),
     ],
 )

@@ -13,11 +13,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from adaptrack.scenarios import HOLDS, NOT_HOLDS, UNCLEAR, ScenarioError, parse_scenario
-from adaptrack.scenarios._claims import adaptation_end, evaluate_claim
-from adaptrack.scenarios._run import run_scenario, run_signal
+from _tolerances import ROUNDING_ATOL, ROUNDING_RTOL
+from adaptrack.analysis import derived_signal
+from adaptrack.scenarios import ScenarioError, Verdict, parse_scenario
+from adaptrack.scenarios._checks import adaptation_end, evaluate_claim
+from adaptrack.scenarios._run import run_scenario
 from adaptrack.sim._trajectory import Status
 from scenarios.fakes import run_result, trajectory
+from scenarios.pin_verdicts import scenario_result
 
 T_FINAL, N = 10.0, 1001
 TGRID = np.linspace(0.0, T_FINAL, N)
@@ -102,33 +105,33 @@ def _decide(check: str, **kw):
 
 def test_signals_match_the_closed_forms():
     traj = _ae_trajectory("x", amp=0.2, rate=1.0)
-    t, eps = run_signal(traj, "epsilon")
+    t, eps = derived_signal(traj, "epsilon")
     np.testing.assert_array_equal(t, TGRID)
     np.testing.assert_allclose(
-        eps, np.linalg.norm(_eps(TGRID, 0.2), axis=1), rtol=1e-12, atol=1e-15
+        eps, np.linalg.norm(_eps(TGRID, 0.2), axis=1), rtol=ROUNDING_RTOL, atol=ROUNDING_ATOL
     )
-    _, xi = run_signal(traj, "xi")
+    _, xi = derived_signal(traj, "xi")
     Sig = np.column_stack([0.1 * np.sin(TGRID), 0.05 * np.cos(TGRID)])
     np.testing.assert_allclose(
-        xi, np.linalg.norm(Sig * np.exp(-TGRID)[:, None], axis=1), atol=1e-14
+        xi, np.linalg.norm(Sig * np.exp(-TGRID)[:, None], axis=1), atol=ROUNDING_ATOL
     )
     # phat' = -e^{-t}; second-order differences on a 0.01 grid: error ~ h^2/6 |phat'''|
-    _, rate = run_signal(traj, "phat_dot")
+    _, rate = derived_signal(traj, "phat_dot")
     assert np.abs(rate[1:-1] - np.exp(-TGRID[1:-1])).max() < 2e-5
-    _, s1 = run_signal(traj, "c:s_1")
+    _, s1 = derived_signal(traj, "c:s_1")
     np.testing.assert_array_equal(s1, np.abs(traj.c[:, 7]))
     # not an Algorithm IV run, or no such state: no signal
     other = trajectory("m", decay=1.0, adaptive=True)
-    assert run_signal(other, "epsilon") is None and run_signal(traj, "c:nope") is None
+    assert derived_signal(other, "epsilon") is None and derived_signal(traj, "c:nope") is None
 
 
 def test_adaptation_end_is_the_last_crossing():
     # rate = e^{-t} falls below 1e-3 for good at t = ln 1000 = 6.9078: the next grid point
     t_a = adaptation_end(TGRID, np.exp(-TGRID), 1e-3)
-    assert t_a == pytest.approx(6.91, abs=1e-12)
+    assert t_a == pytest.approx(6.91, abs=ROUNDING_ATOL)
     rate = np.exp(-TGRID)
     rate[800] = 1.0  # a late burst: adaptation ends only after it
-    assert adaptation_end(TGRID, rate, 1e-3) == pytest.approx(TGRID[801], abs=1e-12)
+    assert adaptation_end(TGRID, rate, 1e-3) == pytest.approx(TGRID[801], abs=ROUNDING_ATOL)
     assert adaptation_end(TGRID, np.ones(N), 1e-3) is None
     assert adaptation_end(TGRID, np.zeros(N), 1e-3) == 0.0
 
@@ -136,19 +139,19 @@ def test_adaptation_end_is_the_last_crossing():
 def test_tail_window_numbers():
     # window = last 20 %: [8, 10]; max |epsilon| there = 0.2 e^{-8} sqrt(1 + 1/4)
     v = _decide('{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = 1e-4 }')
-    assert v.verdict == HOLDS, v.summary
+    assert v.verdict == Verdict.HOLDS, v.summary
     rec = v.values["epsilon"]["ae phat0=2"]
     expect = 0.2 * np.exp(-8.0) * np.sqrt(1.25)
-    assert rec["window_start"] == pytest.approx(8.0, abs=1e-12)
-    assert rec["window_max"] == pytest.approx(expect, rel=1e-12)
-    assert rec["run_max"] == pytest.approx(0.2 * np.sqrt(1.25), rel=1e-12)
-    assert rec["ratio"] == pytest.approx(np.exp(-8.0), rel=1e-12)
+    assert rec["window_start"] == pytest.approx(8.0, abs=ROUNDING_ATOL)
+    assert rec["window_max"] == pytest.approx(expect, rel=ROUNDING_RTOL)
+    assert rec["run_max"] == pytest.approx(0.2 * np.sqrt(1.25), rel=ROUNDING_RTOL)
+    assert rec["ratio"] == pytest.approx(np.exp(-8.0), rel=ROUNDING_RTOL)
     # a threshold just below the closed-form value fails it
     below = f"{expect * 0.99:.6e}"
     v = _decide(
         '{ kind = "signal_vanishes", runs = "ae", signal = "epsilon", below = ' + below + " }"
     )
-    assert v.verdict == NOT_HOLDS
+    assert v.verdict == Verdict.DOES_NOT_HOLD
 
 
 def test_settle_moves_the_window_after_adaptation_ends():
@@ -163,33 +166,37 @@ def test_settle_moves_the_window_after_adaptation_ends():
         _runs(_scenario(chk.replace("SET", "1e-2")), rate=0.5),
     )
     rec = v.values["epsilon"]["ae phat0=2"]
-    assert v.verdict == HOLDS, v.summary
-    assert rec["adaptation_end"] == pytest.approx(7.83, abs=1e-12)
-    assert rec["window_start"] == pytest.approx(8.0, abs=1e-12)
+    assert v.verdict == Verdict.HOLDS, v.summary
+    assert rec["adaptation_end"] == pytest.approx(7.83, abs=ROUNDING_ATOL)
+    assert rec["window_start"] == pytest.approx(8.0, abs=ROUNDING_ATOL)
     # settle = 2e-3: the end moves to t = 2 ln 250 = 11.04 > T: adaptation has not ended
     s = _scenario(chk.replace("SET", "2e-3"))
     v = evaluate_claim(s.claims[0], _runs(s, rate=0.5))
-    assert v.verdict == UNCLEAR and "adaptation has not ended" in v.summary
+    assert v.verdict == Verdict.AMBIGUOUS and "adaptation has not ended" in v.summary
     # settle = 5e-3: ends at t = 2 ln 100 = 9.21 (grid 9.22): window [9.22, 10]
     s = _scenario(chk.replace("SET", "5e-3"))
     v = evaluate_claim(s.claims[0], _runs(s, rate=0.5))
     rec = v.values["epsilon"]["ae phat0=5"]
-    assert rec["window_start"] == pytest.approx(9.22, abs=1e-12)
-    assert rec["window_max"] == pytest.approx(0.2 * np.exp(-9.22) * np.sqrt(1.25), rel=1e-12)
-    assert v.verdict == HOLDS
+    assert rec["window_start"] == pytest.approx(9.22, abs=ROUNDING_ATOL)
+    assert rec["window_max"] == pytest.approx(
+        0.2 * np.exp(-9.22) * np.sqrt(1.25), rel=ROUNDING_RTOL
+    )
+    assert v.verdict == Verdict.HOLDS
 
 
 def test_shrink_and_stopped_runs_and_missing_signal():
     chk = '{ kind = "signal_vanishes", runs = "ae", signal = "xi", below = 1.0, shrink = 1e-9 }'
-    assert _decide(chk).verdict == NOT_HOLDS  # xi ratio ~ e^{-8} > 1e-9
+    assert _decide(chk).verdict == Verdict.DOES_NOT_HOLD  # xi ratio ~ e^{-8} > 1e-9
     ok = '{ kind = "signal_vanishes", runs = "ae", signal = "xi", below = 1.0 }'
-    assert _decide(ok).verdict == HOLDS
+    assert _decide(ok).verdict == Verdict.HOLDS
     stopped = _decide(ok, **{"ae phat0=5": {"amp": 0.2, "rate": 1.0, "status": Status.STATE_BOUND}})
-    assert stopped.verdict == NOT_HOLDS and "stopped: STATE_BOUND" in stopped.summary
+    assert stopped.verdict == Verdict.DOES_NOT_HOLD and "stopped: STATE_BOUND" in stopped.summary
     v = _decide('{ kind = "signal_vanishes", runs = "ad", signal = "epsilon", below = 1.0 }')
-    assert v.verdict == UNCLEAR and "no signal 'epsilon'" in v.summary
+    # a run without the signal cannot decide it: not checked (ambiguous is kept for a
+    # premise the run does not reach, "adaptation has ended")
+    assert v.verdict == Verdict.NOT_CHECKED and "no signal 'epsilon'" in v.summary
     v = _decide('{ kind = "signal_vanishes", runs = "ae", signal = "c:eta_1", below = 0.02 }')
-    assert v.verdict == HOLDS
+    assert v.verdict == Verdict.HOLDS
 
 
 @pytest.mark.parametrize(
@@ -209,17 +216,17 @@ def test_bad_checks_are_refused(bad, key):
         _scenario(bad)
 
 
-def test_epsilon_metrics_in_extra():
+def test_epsilon_metrics_inextra_metrics():
     s = _scenario(
         '{ kind = "metric_below", runs = "ae", metric = "max_abs_epsilon_tail", below = 1e-4 }'
     )
     runs = _runs(s)
     r = runs["ae phat0=2"]
     assert r.value("max_abs_epsilon_tail") == pytest.approx(
-        0.2 * np.exp(-8.0) * np.sqrt(1.25), rel=1e-12
+        0.2 * np.exp(-8.0) * np.sqrt(1.25), rel=ROUNDING_RTOL
     )
     assert runs["ad"].value("max_abs_epsilon") is None
-    assert evaluate_claim(s.claims[0], runs).verdict == HOLDS
+    assert evaluate_claim(s.claims[0], runs).verdict == Verdict.HOLDS
 
 
 REAL = """
@@ -261,16 +268,18 @@ def test_real_run_filter_init_and_epsilon(init):
     c, e = traj.c, traj.e
     # s(0): e(0) = (x1 - yd(0), phat sin x2 - yd'(0)) = (0, -0.5), or 0
     np.testing.assert_allclose(
-        c[0, -2:], [0.0, -0.5] if init == "error" else [0.0, 0.0], atol=1e-15
+        c[0, -2:], [0.0, -0.5] if init == "error" else [0.0, 0.0], atol=ROUNDING_ATOL
     )
     # epsilon = Sigma phat - w from the layout (phat, Sigma_1, Sigma_2, w_1, w_2, eta, s)
     eps = c[:, 1:3] * c[:, :1] - c[:, 3:5]
     v = res.claims[0]
     rec = v.values["epsilon"]["ae"]
     tail = traj.t >= 0.8
-    assert rec["window_max"] == pytest.approx(np.linalg.norm(eps[tail], axis=1).max(), rel=1e-12)
+    assert rec["window_max"] == pytest.approx(
+        np.linalg.norm(eps[tail], axis=1).max(), rel=ROUNDING_RTOL
+    )
     assert run.value("max_abs_epsilon") == pytest.approx(
-        np.linalg.norm(eps, axis=1).max(), rel=1e-12
+        np.linalg.norm(eps, axis=1).max(), rel=ROUNDING_RTOL
     )
     assert np.abs(eps).max() > 1e-3  # epsilon is not identically zero
     # xi = Sigma ptilde (4.3.18) exactly when s(0) = e(0), up to integration error
@@ -292,9 +301,7 @@ def test_theorem_4_3_1_region_scenario():
     The verdicts are the scenario's record (docs/augmented-error.md); the numbers they rest
     on are the runs' own statuses and tail RMS values, checked here against the threshold.
     """
-    from adaptrack.scenarios import load_scenario
-
-    res = run_scenario(load_scenario("thm4_3_1_region"))
+    res = scenario_result("thm4_3_1_region")
     runs = {r.spec.options["phat0"][0]: r for r in res.runs}
     assert sorted(runs) == [-1.0, 0.1, 0.5, 1.5, 1.9, 2.5, 3.0, 5.0, 10.0]
     tracks = {p: r.ok and r.value("rms_e1_tail") < 1e-3 for p, r in runs.items()}
@@ -302,25 +309,26 @@ def test_theorem_4_3_1_region_scenario():
     assert runs[0.1].status == "SINGULAR" and runs[-1.0].status == "SINGULAR"
     verdicts = {c.claim.id: c.verdict for c in res.claims}
     assert verdicts == {
-        "ball-tracks": NOT_HOLDS,
-        "ball-tracks-away-from-0": HOLDS,
-        "outside-positive-tracks": HOLDS,
-        "outside-negative-fails": HOLDS,
-        "lyapunov-decreases": HOLDS,
+        "ball-tracks": Verdict.DOES_NOT_HOLD,
+        "ball-tracks-away-from-0": Verdict.HOLDS,
+        "outside-positive-tracks": Verdict.HOLDS,
+        "outside-negative-fails": Verdict.HOLDS,
+        # phat(0) = 0.1 stops after its first output sample: one value of V is no check
+        "lyapunov-decreases": Verdict.NOT_CHECKED,
     }
+    assert runs[0.1].lyapunov.checked is False and runs[0.1].lyapunov.samples == 1
+    assert all(r.lyapunov.ok for p, r in runs.items() if p != 0.1)
 
 
 def test_ex4_3_alg4_comment_1():
     """Comment 1 of §4.3.3 on the bundled scenario, with epsilon recomputed from c here."""
-    from adaptrack.scenarios import load_scenario
-
-    res = run_scenario(load_scenario("ex4_3_alg4"))
+    res = scenario_result("ex4_3_alg4")
     verdicts = {c.claim.id: c.verdict for c in res.claims}
     assert verdicts == {
-        "error-converges": NOT_HOLDS,
-        "lyapunov-decreases": HOLDS,
-        "augmented-error-vanishes": HOLDS,
-        "augmented-error-vanishes-gamma1": UNCLEAR,
+        "error-converges": Verdict.DOES_NOT_HOLD,
+        "lyapunov-decreases": Verdict.HOLDS,
+        "augmented-error-vanishes": Verdict.HOLDS,
+        "augmented-error-vanishes-gamma1": Verdict.AMBIGUOUS,
     }
     for r in res.runs:
         if r.spec.group != "augmented_error_fast":
@@ -338,7 +346,7 @@ def test_sensitivity_sweep_keeps_filter_init():
     res = run_scenario(parse_scenario(text, filename="real.toml"))
     (point,) = res.sensitivity
     assert point.run.ok and point.run.spec.options["Gamma"] == 1.0
-    np.testing.assert_allclose(point.run.trajectory.c[0, -2:], [0.0, -0.5], atol=1e-15)
+    np.testing.assert_allclose(point.run.trajectory.c[0, -2:], [0.0, -0.5], atol=ROUNDING_ATOL)
     # Gamma = 1 adapts 100 times slower than the base run's Gamma = 100
     moved = {r.label: abs(r.trajectory.phat[-1, 0] - 2.0) for r in (res.runs[0], point.run)}
     assert moved[point.run.label] < 0.1 * moved["ae"]

@@ -22,10 +22,15 @@ from ._signals import check_grid
 if TYPE_CHECKING:
     from ..sim._trajectory import Trajectory
 
-__all__ = ["SLACK_FACTOR", "LyapunovCheck", "lyapunov_check"]
+__all__ = ["MIN_SAMPLES", "SLACK_FACTOR", "LyapunovCheck", "lyapunov_check"]
 
 #: Safety factor on the tolerance-sized wiggle of V; see :func:`lyapunov_check`.
 SLACK_FACTOR = 10.0
+#: Fewest samples of V that make a check: V is known on the output grid only, and a
+#: "non-increasing" verdict from a handful of samples (a run that stopped after its
+#: first output time keeps one) would be a perfect score from an empty window. Ten
+#: samples are nine intervals, enough for the running-minimum test to see a trend.
+MIN_SAMPLES = 10
 # scipy.integrate.solve_ivp's defaults, assumed when neither the arguments nor
 # the run's settings name the tolerances
 _DEFAULT_RTOL = 1e-3
@@ -37,13 +42,14 @@ class LyapunovCheck:
     """Outcome of :func:`lyapunov_check`.
 
     For a run without a Lyapunov function (``traj.V is None``: a non-adaptive
-    design) only ``checked=False`` is set and every other field is None, which
-    serialises to JSON nulls.
+    design) or with fewer than :data:`MIN_SAMPLES` samples of V to check (a run
+    that stopped early) ``checked=False``, ``ok=None`` and ``reason`` says why; the
+    numeric fields are None, which serialises to JSON nulls.
 
     Attributes
     ----------
     checked : bool
-        Whether the run had a V to check.
+        Whether the run had a V to check, over at least :data:`MIN_SAMPLES` samples.
     max_increase : float or None
         ``max_j (V(t_j) - min_{i<j} V(t_i))`` clipped at 0: the largest rise of
         V above the lowest value seen before. ``inf`` when V is not finite.
@@ -69,6 +75,10 @@ class LyapunovCheck:
         ``r`` of the sigma form (None otherwise).
     fraction_checked : float or None
         Share of the samples that entered the check (1 without a dead zone).
+    samples : int or None
+        Number of samples of V that entered the check (None without V).
+    reason : str or None
+        Why the run was not checked (None when it was).
     """
 
     checked: bool
@@ -83,6 +93,8 @@ class LyapunovCheck:
     form: str | None = None
     rate_bound: float | None = None
     fraction_checked: float | None = None
+    samples: int | None = None
+    reason: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready dict (``None`` for what was not checked).
@@ -206,9 +218,11 @@ def lyapunov_check(
     Returns
     -------
     LyapunovCheck
-        ``LyapunovCheck(checked=False)`` (every other field None) when
-        ``traj.V`` is None. When V has NaN or inf, ``max_increase`` is inf at the
-        first non-finite sample and ``ok`` is False.
+        ``checked=False``, ``ok=None`` and a ``reason`` when ``traj.V`` is None or
+        fewer than :data:`MIN_SAMPLES` samples enter the check (a run that stopped
+        early is checked on the part that exists, when that part is long enough).
+        When V has NaN or inf, ``max_increase`` is inf at the first non-finite sample
+        and ``ok`` is False.
 
     Raises
     ------
@@ -232,7 +246,9 @@ def lyapunov_check(
     (True, 0.0, 1.01e-07)
     """
     if traj.V is None:
-        return LyapunovCheck(checked=False)
+        return LyapunovCheck(
+            checked=False, reason="no Lyapunov function (the design is not adaptive)"
+        )
     t = check_grid(traj.t)
     V = np.asarray(traj.V, dtype=float)
     if V.shape != t.shape:
@@ -271,6 +287,15 @@ def lyapunov_check(
         fraction_checked=float(np.mean(mask)) if V.size else 1.0,
     )
 
+    n_checked = int(np.count_nonzero(mask))
+    common["samples"] = n_checked
+    if np.all(finite) and n_checked < MIN_SAMPLES:
+        stop = f" (the run stopped at t = {float(traj.t_stop):.4g})" if not traj.ok else ""
+        return LyapunovCheck(
+            checked=False,
+            samples=n_checked,
+            reason=f"only {n_checked} samples of V to check{stop}; needs >= {MIN_SAMPLES}",
+        )
     if not np.all(finite):
         j = int(np.argmin(finite))
         return LyapunovCheck(
@@ -280,8 +305,6 @@ def lyapunov_check(
             slack_rule=rule + f"; V is not finite from t = {t[j]:g}",
             **common,
         )
-    if V.size < 2:
-        return LyapunovCheck(max_increase=0.0, ok=True, slack_rule=rule, **common)
     if rec is None:
         rise = V[1:] - np.minimum.accumulate(V[:-1])
         j = int(np.argmax(rise))

@@ -28,17 +28,23 @@ class Metrics:
     that the run does not define (an RMS over a zero-length span, a settling
     time that never came, a parameter error without estimates).
 
+    A run that stopped early (``complete`` False) is measured over the part that
+    exists, up to ``t_stop``; with fewer than two distinct sample times nothing is
+    measured (every error, effort and settling value None), so an empty window never
+    reads as a perfect score.
+
     Attributes
     ----------
     rms_e1, rms_e1_tail : float or None
         RMS of e1 over the whole run and over its last ``tail_fraction`` of time.
-    max_abs_e1, max_abs_e1_tail : float
+    max_abs_e1, max_abs_e1_tail : float or None
         Largest ``|e1|`` over the run and over the tail window.
-    iae, ise : float
+    iae, ise : float or None
         ``int |e1| dt`` and ``int e1^2 dt`` over the run.
     settling_time : float or None
-        First time after which ``|e1| <= settle_band * max_abs_e1`` for good.
-    control_effort : float
+        First time after which ``|e1| <= settle_band * max_abs_e1`` for good; None for
+        a run that did not finish (it did not stay anywhere: it stopped).
+    control_effort : float or None
         ``int ||u||_2^2 dt`` (squared Euclidean norm over the input channels).
     max_abs_u : float or None
         Largest ``|u_i|`` over time and channels.
@@ -52,16 +58,22 @@ class Metrics:
         ``t_{N-1} - t_0``, the span every metric covers.
     tail_fraction, settle_band : float
         The window and band the tail and settling metrics were computed with.
+    complete : bool
+        Whether the run reached its final time (status OK).
+    t_stop : float
+        Where the run ended (its final time when complete).
+    samples : int
+        Number of stored samples the metrics were computed from.
     """
 
     rms_e1: float | None
     rms_e1_tail: float | None
-    max_abs_e1: float
-    max_abs_e1_tail: float
-    iae: float
-    ise: float
+    max_abs_e1: float | None
+    max_abs_e1_tail: float | None
+    iae: float | None
+    ise: float | None
     settling_time: float | None
-    control_effort: float
+    control_effort: float | None
     max_abs_u: float | None
     final_phat: list[float]
     true_p: list[float]
@@ -71,6 +83,9 @@ class Metrics:
     duration: float
     tail_fraction: float
     settle_band: float
+    complete: bool
+    t_stop: float
+    samples: int
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready dict (floats, lists, str and None only).
@@ -143,9 +158,12 @@ def metrics(traj: Trajectory, *, tail_fraction: float = 0.2, settle_band: float 
     Returns
     -------
     Metrics
-        ``None`` where undefined: the RMS values when ``D = 0`` (a single
-        sample); ``max_abs_u`` when the plant has no inputs; the parameter error
-        when phat is empty (a non-adaptive design) or differs in length from p.
+        ``None`` where undefined: every error, effort and settling value when
+        ``D = 0`` (a single sample: a run that stopped before its second output
+        time); the settling time of a run that did not finish; ``max_abs_u`` when the
+        plant has no inputs; the parameter error when phat is empty (a non-adaptive
+        design) or differs in length from p. ``complete``, ``t_stop`` and ``samples``
+        say how much of the run the values cover.
 
     Raises
     ------
@@ -183,37 +201,60 @@ def metrics(traj: Trajectory, *, tail_fraction: float = 0.2, settle_band: float 
     e1 = e[:, 0]
     n = t.size
     duration = float(t[-1] - t[0])
-    a = np.abs(e1)
-    e1_sq = e1 * e1
-
-    ise = integral(t, e1_sq)
-    rms = math.sqrt(ise / duration) if duration > 0 else None
-    max_abs = float(np.max(a))
-
-    if duration > 0:
-        t_a = float(t[-1]) - tail_fraction * duration
-        window = float(t[-1]) - t_a
-        rms_tail = math.sqrt(integral_from(t, e1_sq, t_a) / window)
-        inside = a[t > t_a]
-        at_start = abs(right_value(t, e1, t_a))
-        max_tail = float(max(at_start, np.max(inside))) if inside.size else at_start
-    else:
-        rms_tail = None
-        max_tail = max_abs
-
-    settling = _settling_time(t, a, settle_band * max_abs)
-
-    u = np.asarray(traj.u, dtype=float).reshape(n, -1)
-    effort = integral(t, np.sum(u * u, axis=1))
-    max_u = float(np.max(np.abs(u))) if u.size else None
-
+    complete = Status(traj.status) == Status.OK
     phat = np.asarray(traj.phat, dtype=float).reshape(n, -1)
     final_phat = [float(v) for v in phat[-1]]
     true_p = [float(v) for v in traj.true_parameters]
     if final_phat and len(final_phat) == len(true_p):
-        p_error = float(np.linalg.norm(np.subtract(final_phat, true_p)))
+        p_error: float | None = float(np.linalg.norm(np.subtract(final_phat, true_p)))
     else:
         p_error = None
+    common = dict(
+        final_phat=final_phat,
+        true_p=true_p,
+        final_parameter_error=p_error,
+        status=Status(traj.status).name,
+        status_reason=str(traj.reason),
+        duration=duration,
+        tail_fraction=tail_fraction,
+        settle_band=settle_band,
+        complete=complete,
+        t_stop=float(traj.t_stop),
+        samples=int(n),
+    )
+    if not duration > 0:
+        # one sample (or one time): no window, no integral, no settling: nothing measured
+        return Metrics(
+            rms_e1=None,
+            rms_e1_tail=None,
+            max_abs_e1=None,
+            max_abs_e1_tail=None,
+            iae=None,
+            ise=None,
+            settling_time=None,
+            control_effort=None,
+            max_abs_u=None,
+            **common,
+        )
+    a = np.abs(e1)
+    e1_sq = e1 * e1
+
+    ise = integral(t, e1_sq)
+    rms = math.sqrt(ise / duration)
+    max_abs = float(np.max(a))
+
+    t_a = float(t[-1]) - tail_fraction * duration
+    window = float(t[-1]) - t_a
+    rms_tail = math.sqrt(integral_from(t, e1_sq, t_a) / window)
+    inside = a[t > t_a]
+    at_start = abs(right_value(t, e1, t_a))
+    max_tail = float(max(at_start, np.max(inside))) if inside.size else at_start
+
+    settling = _settling_time(t, a, settle_band * max_abs) if complete else None
+
+    u = np.asarray(traj.u, dtype=float).reshape(n, -1)
+    effort = integral(t, np.sum(u * u, axis=1))
+    max_u = float(np.max(np.abs(u))) if u.size else None
 
     return Metrics(
         rms_e1=rms,
@@ -225,12 +266,5 @@ def metrics(traj: Trajectory, *, tail_fraction: float = 0.2, settle_band: float 
         settling_time=settling,
         control_effort=effort,
         max_abs_u=max_u,
-        final_phat=final_phat,
-        true_p=true_p,
-        final_parameter_error=p_error,
-        status=Status(traj.status).name,
-        status_reason=str(traj.reason),
-        duration=duration,
-        tail_fraction=tail_fraction,
-        settle_band=settle_band,
+        **common,
     )

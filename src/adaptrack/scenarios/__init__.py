@@ -6,15 +6,19 @@ machine-checkable check each. :func:`run_scenario` simulates every design,
 measures the runs and decides every claim from the numbers.
 
 >>> from adaptrack.scenarios import bundled_scenarios, load_scenario
->>> bundled_scenarios()
-['ex3_8_1', 'ex6_3_1']
+>>> names = bundled_scenarios()
+>>> len(names), names[:3]
+(12, ['ex3_8_1', 'ex3_8_1_long', 'ex4_2_4'])
+>>> load_scenario("ex6_3_1").claims[0].role
+<Role.THESIS: 'thesis'>
 """
 
-from ._claims import HOLDS as HOLDS
-from ._claims import NOT_HOLDS as NOT_HOLDS
-from ._claims import UNCLEAR as UNCLEAR
+from ._checks import evaluate_claim as evaluate_claim
 from ._claims import ClaimSpec as ClaimSpec
 from ._claims import ClaimVerdict as ClaimVerdict
+from ._claims import Role as Role
+from ._claims import Unfinished as Unfinished
+from ._claims import Verdict as Verdict
 from ._compare import COLUMNS as COLUMNS
 from ._compare import Comparison as Comparison
 from ._compare import compare as compare
@@ -33,21 +37,22 @@ from ._schema import ScenarioError as ScenarioError
 
 __all__ = [
     "COLUMNS",
-    "HOLDS",
-    "NOT_HOLDS",
     "TAIL_FRACTION",
-    "UNCLEAR",
     "ClaimSpec",
     "ClaimVerdict",
     "Comparison",
     "DesignSpec",
+    "Role",
     "RunResult",
     "Scenario",
     "ScenarioError",
     "ScenarioResult",
     "SensitivityPoint",
+    "Unfinished",
+    "Verdict",
     "bundled_scenarios",
     "compare",
+    "evaluate_claim",
     "load_scenario",
     "parse_scenario",
     "run_scenario",

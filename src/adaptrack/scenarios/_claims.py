@@ -1,111 +1,114 @@
-"""The thesis's claims and the fixed vocabulary of checks that decide them.
+"""Claims, their roles and verdicts, and the parser of the fixed vocabulary of checks.
 
-A claim is the thesis's words (with page, figure or line reference) and one
-machine-checkable ``check``. The verdict is computed from the numbers of the
-runs, never tuned: ``"holds"``, ``"does not hold"`` (with the numbers) or
-``"ambiguous"`` (a ``manual`` claim, or a number the runs do not define).
+A claim is one sentence (the thesis's words, with section, equation or figure
+numbers, or adaptrack's own statement) and one machine-checkable ``check``. The
+verdict (:class:`Verdict`) is computed from the numbers of the runs, never tuned
+(:mod:`._checks` decides it); the rule of every kind is in ``docs/scenarios.md``.
 
-Check kinds (``docs/scenarios.md`` has the full table)
+Every claim has a :class:`Role`: ``thesis`` (what the thesis says, at its printed
+settings or at documented choices where it gives none), ``variant`` (a thesis
+sentence checked at a clearly labelled setting that is not the thesis's) or
+``adaptrack`` (adaptrack's own correctness check or record, not a thesis claim: a
+comparison or condition the sentence does not make belongs here, under its own
+id). Reports count the three separately.
 
-- ``metric_below``   ``{runs, metric, below}``: every run ends OK with ``metric < below``.
-- ``tail_rms_below`` ``{run | runs, value}``: ``metric_below`` on ``rms_e1_tail``.
-- ``converges``      ``{runs, metric = "max_abs_e1_tail", below, shrink?}``: every run
-  ends OK, ``metric < below`` and, with ``shrink``, the tail value is at most
-  ``shrink`` times the same metric over the whole run.
-- ``metric_above``   ``{runs, metric, above}``: every run has ``metric > above``
-  (a run that stopped early, e.g. diverged, counts as above).
-- ``better_than``    ``{a, b, metric, factor = 1}``: every run of ``a`` ends OK and
-  ``factor * max(a) < min(b)`` (a run of b that stopped early counts as worse).
-- ``lyapunov_ok``    ``{runs}``: every run has a Lyapunov function that did not rise.
-- ``bounded``        ``{runs, signal, below}``: every run ends OK with ``max |signal| < below``.
-- ``parameters_converge`` ``{runs, rtol}``: ``|phat_i(T) - p_i| <= rtol |p_i|`` for all i.
-- ``signal_vanishes`` ``{runs, signal, below, settle?, shrink?}``: a signal derived from
-  the run's states (``epsilon``, ``xi`` of Algorithm IV, ``phat_dot``, ``e``, or
-  ``c:<controller state>``; its Euclidean norm |s(t)|) is small once adaptation has ended.
-  The window is the last 20 % of the run, ``[T - 0.2 D, T]``; with ``settle`` it starts
-  no earlier than t_a, the first grid time after which ``|phat'(t)| < settle`` for good
-  ("adaptation has ended", measured; phat' by differences on the output grid), i.e.
-  ``[max(T - 0.2 D, t_a), T]``. Holds when every run ends OK, ``max |s|`` over the
-  window is ``< below`` and, with ``shrink``, at most ``shrink`` times ``max |s|`` over
-  the whole run. A run whose adaptation does not end (or whose window has < 2 samples,
-  or that lacks the signal) makes the verdict "ambiguous": the claim's premise is not
-  reached in the run.
-- ``all_of``         ``{checks = [...]}``: every sub-check holds.
-- ``manual``         ``{reason, runs?}``: not decidable by numbers; "ambiguous".
-
-``runs``, ``a`` and ``b`` select runs: ``"all"``, ``"all-adaptive"``,
-``"all-nonadaptive"``, a design label (all runs expanded from it), a run
-label, or a list of these.
+Every check over runs has a rule for runs that did not finish (:class:`Unfinished`,
+the ``unfinished`` key), so a run that stopped early can never pass silently.
 """
 
 from __future__ import annotations
 
-import math
+import enum
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
-
-import numpy as np
+from typing import Any
 
 from ._schema import MISSING, Fields
 
 __all__ = [
-    "HOLDS",
-    "NOT_HOLDS",
+    "MAX_CHECK_DEPTH",
     "STATE_SIGNALS",
-    "UNCLEAR",
+    "Check",
     "ClaimSpec",
     "ClaimVerdict",
-    "adaptation_end",
-    "evaluate_claim",
+    "Role",
+    "Unfinished",
+    "Verdict",
     "parse_claim",
 ]
 
-HOLDS, NOT_HOLDS, UNCLEAR = "holds", "does not hold", "ambiguous"
+
+class Verdict(enum.StrEnum):
+    """The decision on a claim; the value is what ``claims.json`` stores."""
+
+    HOLDS = "holds"
+    DOES_NOT_HOLD = "does not hold"
+    #: the words cannot be decided by numbers (``manual``) or the sentence's premise
+    #: (e.g. "once adaptation is completed") is not reached in the runs
+    AMBIGUOUS = "ambiguous"
+    #: the runs do not define what the check needs (an undefined metric, a Lyapunov
+    #: check over too few samples, a signal the run lacks)
+    NOT_CHECKED = "not checked"
+
+
+class Role(enum.StrEnum):
+    """Whose statement a claim is; the report gives one tally per role."""
+
+    THESIS = "thesis"
+    VARIANT = "variant"
+    ADAPTRACK = "adaptrack"
+
+
+class Unfinished(enum.StrEnum):
+    """What a run that stopped before ``t_final`` means for a check (the ``unfinished`` key).
+
+    ``failed``: the run counts as a failed run: it fails a check that asks for good
+    behaviour (``metric_below``, ``converges``, ``bounded``, ...; side ``a`` of
+    ``better_than``) and counts as bad where the check asks for bad behaviour
+    (``metric_above``: above; side ``b`` of ``better_than``: worse). ``measured``: the
+    check is decided on the numbers of the part of the run that exists (metrics flagged
+    ``complete: false``; undefined ones make the verdict "not checked"). ``not_checked``:
+    the verdict is "not checked".
+    """
+
+    FAILED = "failed"
+    MEASURED = "measured"
+    NOT_CHECKED = "not_checked"
+
+
+#: nesting limit of ``all_of`` checks (a deeper file is refused with a one-line error,
+#: not a RecursionError); real claims nest one level
+MAX_CHECK_DEPTH = 8
 _ID = re.compile(r"^[A-Za-z0-9_.-]+$")
 _SIGNALS = ("x", "u", "phat", "e", "y")
 #: signals derived from a run's states that ``signal_vanishes`` reads (``RunLike.signal``),
 #: besides ``c:<controller state name>``
 STATE_SIGNALS = ("epsilon", "xi", "phat_dot", "e")
-#: fraction of the run that forms the default window of ``signal_vanishes`` (as the metrics)
-_TAIL = 0.2
 # kind -> (required keys, optional keys)
 _KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "metric_below": (("runs", "metric", "below"), ()),
-    "tail_rms_below": (("value",), ("run", "runs")),
-    "converges": (("runs", "below"), ("metric", "shrink")),
-    "metric_above": (("runs", "metric", "above"), ()),
-    "better_than": (("a", "b", "metric"), ("factor",)),
-    "lyapunov_ok": (("runs",), ()),
-    "bounded": (("runs", "signal", "below"), ()),
-    "parameters_converge": (("runs", "rtol"), ()),
-    "signal_vanishes": (("runs", "signal", "below"), ("settle", "shrink")),
+    "metric_below": (("runs", "metric", "below"), ("unfinished",)),
+    "tail_rms_below": (("value",), ("run", "runs", "unfinished")),
+    "converges": (("runs", "below"), ("metric", "shrink", "unfinished")),
+    "metric_above": (("runs", "metric", "above"), ("unfinished",)),
+    "better_than": (("a", "b", "metric"), ("factor", "unfinished")),
+    "lyapunov_ok": (("runs",), ("unfinished",)),
+    "bounded": (("runs", "signal", "below"), ("unfinished",)),
+    "parameters_converge": (("runs", "rtol"), ("unfinished",)),
+    "signal_vanishes": (("runs", "signal", "below"), ("settle", "shrink", "unfinished")),
+    "stops": (("runs",), ("status",)),
     "all_of": (("checks",), ()),
     "manual": (("reason",), ("runs",)),
 }
-
-
-class RunLike(Protocol):
-    """What a check reads from a run (``adaptrack.scenarios.RunResult`` provides it)."""
-
-    label: str
-    status: str
-    reason: str
-
-    @property
-    def ok(self) -> bool: ...
-
-    def value(self, name: str) -> float | None: ...
-
-    def signal(self, name: str) -> tuple[Any, Any] | None:
-        """``(t, |s(t)|)`` of a derived signal (``STATE_SIGNALS``, ``c:<name>``) or None."""
-        ...
+#: the rule for unfinished runs when a check does not name one: "failed", except for
+#: the Lyapunov check (a run that stopped says nothing about V on the rest of the span)
+_DEFAULT_UNFINISHED = {"lyapunov_ok": Unfinished.NOT_CHECKED}
+_STATUSES = ("STATE_BOUND", "SINGULAR", "NON_FINITE", "STEP_TOO_SMALL", "MAX_STEPS")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Check:
-    """A parsed check: its kind, the resolved run labels and its numbers."""
+    """A parsed check: its kind, the resolved run labels, its numbers and its rules."""
 
     kind: str
     raw: dict[str, Any]
@@ -118,18 +121,21 @@ class Check:
     settle: float | None = None
     signal: str = ""
     reason: str = ""
+    statuses: tuple[str, ...] = ()
+    unfinished: Unfinished = Unfinished.FAILED
     checks: tuple[Check, ...] = ()
     groups: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True, kw_only=True)
 class ClaimSpec:
-    """A claim of the thesis: ``id``, the thesis's words, where, and its check."""
+    """A claim: ``id``, its sentence, where it is from, its role and its check."""
 
     id: str
     text: str
     source: str
     check: Check
+    role: Role = Role.THESIS
 
     @property
     def kind(self) -> str:
@@ -141,7 +147,13 @@ class ClaimSpec:
         return self.check.groups
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "text": self.text, "source": self.source, "check": self.check.raw}
+        return {
+            "id": self.id,
+            "text": self.text,
+            "source": self.source,
+            "role": str(self.role),
+            "check": self.check.raw,
+        }
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -149,16 +161,18 @@ class ClaimVerdict:
     """The decision on one claim and the numbers behind it."""
 
     claim: ClaimSpec
-    verdict: str
+    verdict: Verdict
     summary: str
     values: dict[str, Any] = field(default_factory=dict)
 
     def record(self, scenario: str) -> dict[str, Any]:
-        """``{"scenario", "claim", "verdict", "evidence"}`` (one record of claims.json)."""
+        """``{"scenario", "claim", "role", "verdict", "evidence"}`` (one record of
+        claims.json; the verdict as its string value)."""
         return {
             "scenario": scenario,
             "claim": self.claim.id,
-            "verdict": self.verdict,
+            "role": str(self.claim.role),
+            "verdict": str(self.verdict),
             "evidence": {
                 "claim_text": self.claim.text,
                 "source": self.claim.source,
@@ -207,9 +221,28 @@ def _select(
     return tuple(out), used
 
 
+def _choice(f: Fields, key: str, allowed: tuple[str, ...], default: str) -> str:
+    value = f.string(key, default)
+    if value not in allowed:
+        f.fail(f"must be one of {', '.join(allowed)}; got {value!r}", key=key)
+        return default
+    return str(value)
+
+
 def _parse_check(
-    f: Fields, labels: set[str], groups: Mapping[str, list[str]], adaptive: set[str]
+    f: Fields,
+    labels: set[str],
+    groups: Mapping[str, list[str]],
+    adaptive: set[str],
+    depth: int = 1,
 ) -> Check | None:
+    if depth > MAX_CHECK_DEPTH:
+        f.fail(
+            f"all_of checks nest deeper than {MAX_CHECK_DEPTH} levels; flatten them "
+            "(an all_of of all_of checks is one all_of of their sub-checks)",
+            key=None,
+        )
+        return None
     kind = f.string("kind", required=True)
     if kind is MISSING:
         return None
@@ -224,6 +257,11 @@ def _parse_check(
     if len(f.problems) > n0:
         return None
     kw: dict[str, Any] = {"kind": kind, "raw": dict(f.data)}
+    if "unfinished" in optional:
+        default = _DEFAULT_UNFINISHED.get(kind, Unfinished.FAILED)
+        kw["unfinished"] = Unfinished(
+            _choice(f, "unfinished", tuple(u.value for u in Unfinished), default.value)
+        )
     used: set[str] = set()
     for key in ("runs", "a", "b"):
         if key in f.data:
@@ -268,15 +306,30 @@ def _parse_check(
             kw["settle"] = f.number("settle", positive=True)
         if "shrink" in f.data:
             kw["extra"] = f.number("shrink", positive=True)
+    elif kind == "stops":
+        statuses = f.raw("status", list(_STATUSES))
+        statuses = [statuses] if isinstance(statuses, str) else statuses
+        if (
+            not isinstance(statuses, list)
+            or not statuses
+            or any(s not in _STATUSES for s in statuses)
+        ):
+            f.fail(
+                f"must be a status or a list of them from {', '.join(_STATUSES)}; "
+                f"got {f.raw('status')!r}",
+                key="status",
+            )
+        else:
+            kw["statuses"] = tuple(statuses)
     elif kind == "manual":
         kw["reason"] = f.string("reason")
     elif kind == "all_of":
         subs = f.tables("checks")
-        parsed = [_parse_check(s, labels, groups, adaptive) for s in subs]
+        parsed = [_parse_check(s, labels, groups, adaptive, depth + 1) for s in subs]
         if any(p is None for p in parsed):
             return None
-        kw["checks"] = tuple(parsed)
-        for p in parsed:
+        kw["checks"] = tuple(p for p in parsed if p is not None)
+        for p in kw["checks"]:
             used |= p.groups
     if len(f.problems) > n0:
         return None
@@ -287,249 +340,34 @@ def _parse_check(
 def parse_claim(
     f: Fields, labels: set[str], groups: Mapping[str, list[str]], adaptive: set[str]
 ) -> ClaimSpec | None:
-    """One ``[[claim]]`` table: ``id``, ``text``, optional ``source``, ``check``."""
-    f.allow(("id", "text", "source", "check"))
+    """One ``[[claim]]`` table: ``id``, ``text``, optional ``source`` and ``role``, ``check``.
+
+    Parameters
+    ----------
+    f
+        The table's fields (problems are collected in ``f.problems``).
+    labels
+        Every run label of the scenario.
+    groups
+        Design label -> the run labels expanded from it.
+    adaptive
+        The labels of the adaptive runs (for ``all-adaptive``, ``all-nonadaptive``).
+
+    Returns
+    -------
+    ClaimSpec or None
+        None when the table has a problem (it is in ``f.problems``).
+    """
+    f.allow(("id", "text", "source", "role", "check"))
     n0 = len(f.problems)
     cid = f.string("id", required=True)
     if isinstance(cid, str) and not _ID.match(cid):
         f.fail(f"must be letters, digits, '_', '.', '-'; got {cid!r}", key="id")
     text = f.string("text", required=True)
     source = f.string("source", "")
+    role = _choice(f, "role", tuple(r.value for r in Role), Role.THESIS.value)
     check_fields = f.table("check", required=True)
     check = _parse_check(check_fields, labels, groups, adaptive) if check_fields else None
     if len(f.problems) > n0 or check is None:
         return None
-    return ClaimSpec(id=cid, text=text, source=source, check=check)
-
-
-# ----------------------------------------------------------------- evaluation
-def _g(v: float | None) -> str:
-    return "undefined" if v is None else f"{v:.3g}"
-
-
-def _status(run: RunLike) -> str:
-    return "" if run.ok else f" (stopped: {run.status}: {run.reason})"
-
-
-def _evaluate(c: Check, runs: Mapping[str, RunLike]) -> tuple[str, str, dict[str, Any]]:
-    sel = [runs[lab] for lab in c.runs]
-    if c.kind in ("metric_below", "tail_rms_below", "converges", "metric_above"):
-        vals = {r.label: r.value(c.metric) for r in sel}
-        values: dict[str, Any] = {c.metric: vals}
-        above = c.kind == "metric_above"
-        rel = ">" if above else "<"
-        parts = [f"{lab}: {c.metric} = {_g(v)}{_status(runs[lab])}" for lab, v in vals.items()]
-        # a run that stopped early decides by the rule (below: fails; above: counts as
-        # above) even where its metric is undefined (e.g. no tail: it stopped at t = 0+)
-        if any(v is None and runs[lab].ok for lab, v in vals.items()):
-            return UNCLEAR, "; ".join(parts) + " (a value is undefined)", values
-        if above:
-            ok = all(not runs[lab].ok or v > c.threshold for lab, v in vals.items())
-        else:
-            ok = all(r.ok for r in sel) and all(v < c.threshold for v in vals.values())
-        if c.kind == "converges" and c.extra is not None:
-            whole = c.metric.removesuffix("_tail")
-            ratios = {
-                r.label: (r.value(c.metric) or 0.0) / max(r.value(whole) or 0.0, 1e-300)
-                for r in sel
-            }
-            values[f"{c.metric}/{whole}"] = ratios
-            ok = ok and all(q <= c.extra for q in ratios.values())
-            parts.append(f"tail/whole ratio max {max(ratios.values()):.3g} (needs <= {c.extra:g})")
-        summary = "; ".join(parts) + f"; required {rel} {c.threshold:g}"
-        return (HOLDS if ok else NOT_HOLDS), summary, values
-    if c.kind == "better_than":
-        a, b = [runs[x] for x in c.a], [runs[x] for x in c.b]
-        va, vb = {r.label: r.value(c.metric) for r in a}, {r.label: r.value(c.metric) for r in b}
-        values = {"a": va, "b": vb, "factor": c.extra or 1.0}
-        text = (
-            f"a: {', '.join(f'{k} {_g(v)}{_status(runs[k])}' for k, v in va.items())}; "
-            f"b: {', '.join(f'{k} {_g(v)}{_status(runs[k])}' for k, v in vb.items())}"
-        )
-        if not all(r.ok for r in a):
-            return NOT_HOLDS, f"{c.metric}: {text}; a run of a did not end OK", values
-        b_ok = [v for k, v in vb.items() if runs[k].ok]
-        if any(v is None for v in va.values()) or any(v is None for v in b_ok):
-            return UNCLEAR, f"{c.metric}: {text} (a value is undefined)", values
-        worst_a = max(va.values())
-        ok = all(worst_a * (c.extra or 1.0) < v for v in b_ok)
-        ratio = (min(b_ok) / worst_a if worst_a > 0 else math.inf) if b_ok else math.inf
-        values["ratio_min_b_over_max_a"] = ratio
-        return (
-            (HOLDS if ok else NOT_HOLDS),
-            (f"{c.metric}: {text}; min(b)/max(a) = {ratio:.3g} (needs > {c.extra or 1.0:g})"),
-            values,
-        )
-    if c.kind == "lyapunov_ok":
-        checks = {r.label: r.value("lyapunov_max_increase") for r in sel}
-        oks = {r.label: r.value("lyapunov_ok") for r in sel}
-        values = {
-            "lyapunov_max_increase": checks,
-            "lyapunov_ok": oks,
-            "lyapunov_slack": {r.label: r.value("lyapunov_slack") for r in sel},
-        }
-        summary = "; ".join(
-            f"{k}: max rise {_g(v)} (slack {_g(values['lyapunov_slack'][k])}){_status(runs[k])}"
-            for k, v in checks.items()
-        )
-        if any(v is None for v in oks.values()):
-            return UNCLEAR, summary + " (a run has no Lyapunov function)", values
-        return (HOLDS if all(oks.values()) else NOT_HOLDS), summary, values
-    if c.kind == "bounded":
-        name = f"max_abs_{c.signal}"
-        vals = {r.label: r.value(name) for r in sel}
-        summary = "; ".join(f"{k}: {name} = {_g(v)}{_status(runs[k])}" for k, v in vals.items())
-        if any(v is None for v in vals.values()):
-            return UNCLEAR, summary + " (undefined)", {name: vals}
-        ok = all(r.ok for r in sel) and all(v < c.threshold for v in vals.values())
-        return (HOLDS if ok else NOT_HOLDS), summary + f"; required < {c.threshold:g}", {name: vals}
-    if c.kind == "parameters_converge":
-        vals = {r.label: r.value("max_rel_parameter_error") for r in sel}
-        summary = "; ".join(
-            f"{k}: max_i |phat_i(T) - p_i|/|p_i| = {_g(v)}{_status(runs[k])}"
-            for k, v in vals.items()
-        )
-        if any(v is None for v in vals.values()):
-            return UNCLEAR, summary, {"max_rel_parameter_error": vals}
-        ok = all(r.ok for r in sel) and all(v <= c.threshold for v in vals.values())
-        return (
-            (HOLDS if ok else NOT_HOLDS),
-            summary + f"; required <= {c.threshold:g}",
-            {"max_rel_parameter_error": vals},
-        )
-    if c.kind == "signal_vanishes":
-        return _signal_vanishes(c, sel, runs)
-    if c.kind == "all_of":
-        results = [_evaluate(s, runs) for s in c.checks]
-        verdicts = [v for v, _, _ in results]
-        if NOT_HOLDS in verdicts:
-            verdict = NOT_HOLDS
-        elif UNCLEAR in verdicts:
-            verdict = UNCLEAR
-        else:
-            verdict = HOLDS
-        summary = " | ".join(
-            f"[{s.kind}: {v}] {t}" for s, (v, t, _) in zip(c.checks, results, strict=True)
-        )
-        return (
-            verdict,
-            summary,
-            {
-                f"{i}:{s.kind}": val
-                for i, (s, (_, _, val)) in enumerate(zip(c.checks, results, strict=True))
-            },
-        )
-    # manual
-    values = {
-        lab: {
-            "final_phat": runs[lab].value("final_phat"),
-            "true_p": runs[lab].value("true_p"),
-            "status": runs[lab].status,
-        }
-        for lab in c.runs
-    }
-    shown = "; ".join(
-        f"{lab}: phat(T) = {_list(v['final_phat'])} (true {_list(v['true_p'])}){_status(runs[lab])}"
-        for lab, v in values.items()
-    )
-    return UNCLEAR, f"not decided by numbers: {c.reason}" + (f"; {shown}" if shown else ""), values
-
-
-def adaptation_end(t: np.ndarray, rate: np.ndarray, settle: float) -> float | None:
-    """First grid time after which ``rate < settle`` at every later sample (None: never)."""
-    above = np.flatnonzero(~(rate < settle))  # NaN counts as not settled
-    if above.size == 0:
-        return float(t[0])
-    j = int(above[-1]) + 1
-    return float(t[j]) if j < t.size else None
-
-
-def _window(run: RunLike, c: Check, t: np.ndarray) -> tuple[float | None, str]:
-    """Start of the window of ``signal_vanishes`` and, when undefined, why."""
-    tail = float(t[-1] - _TAIL * (t[-1] - t[0]))
-    if c.settle is None:
-        return tail, ""
-    rate = run.signal("phat_dot")
-    if rate is None:
-        return None, "the run has no estimates (phat'), so adaptation cannot end"
-    t_a = adaptation_end(
-        np.asarray(rate[0], dtype=float), np.asarray(rate[1], dtype=float), c.settle
-    )
-    if t_a is None:
-        return None, f"|phat'| >= {c.settle:g} at the end: adaptation has not ended"
-    return max(tail, t_a), ""
-
-
-def _signal_vanishes(
-    c: Check, sel: list[RunLike], runs: Mapping[str, RunLike]
-) -> tuple[str, str, dict[str, Any]]:
-    per: dict[str, dict[str, Any]] = {}
-    parts, undefined, failed = [], False, False
-    for r in sel:
-        sig = r.signal(c.signal)
-        rec: dict[str, Any] = {
-            "status": r.status,
-            "adaptation_end": None,
-            "window_start": None,
-            "window_max": None,
-            "run_max": None,
-            "ratio": None,
-        }
-        per[r.label] = rec
-        why = ""
-        if sig is None:
-            why = f"the run has no signal {c.signal!r}"
-        else:
-            t, v = np.asarray(sig[0], dtype=float), np.asarray(sig[1], dtype=float)
-            t_a, why = _window(r, c, t)
-            if c.settle is not None and r.signal("phat_dot") is not None:
-                rate = r.signal("phat_dot")
-                rec["adaptation_end"] = adaptation_end(
-                    np.asarray(rate[0], dtype=float), np.asarray(rate[1], dtype=float), c.settle
-                )
-            if t_a is not None:
-                inside = v[t >= t_a]
-                if inside.size < 2:
-                    why = f"the window [{t_a:.4g}, {t[-1]:.4g}] holds < 2 samples"
-                else:
-                    rec["window_start"] = t_a
-                    rec["window_max"] = float(np.max(inside))
-                    rec["run_max"] = float(np.max(v))
-                    rec["ratio"] = rec["window_max"] / max(rec["run_max"], 1e-300)
-        if not r.ok:
-            failed = True
-        if why:
-            undefined = True
-            parts.append(f"{r.label}: undefined ({why}){_status(r)}")
-            continue
-        ok = rec["window_max"] < c.threshold and (c.extra is None or rec["ratio"] <= c.extra)
-        failed = failed or not ok
-        ended = (
-            f"adaptation ended at t = {rec['adaptation_end']:.4g}, "
-            if rec["adaptation_end"] is not None
-            else ""
-        )
-        parts.append(
-            f"{r.label}: {ended}max |{c.signal}| on [{rec['window_start']:.4g}, T] = "
-            f"{rec['window_max']:.3g} (whole run {rec['run_max']:.3g}, ratio "
-            f"{rec['ratio']:.3g}){_status(r)}"
-        )
-    need = f"required < {c.threshold:g}" + (
-        f" and ratio <= {c.extra:g}" if c.extra is not None else ""
-    )
-    window = "window: last 20 % of the run" + (
-        f", from when |phat'| < {c.settle:g} for good" if c.settle is not None else ""
-    )
-    summary = "; ".join(parts) + f"; {need}; {window}"
-    verdict = NOT_HOLDS if failed else (UNCLEAR if undefined else HOLDS)
-    return verdict, summary, {c.signal: per}
-
-
-def _list(values: Any) -> str:
-    return "[" + ", ".join(f"{v:.4g}" for v in values or []) + "]"
-
-
-def evaluate_claim(claim: ClaimSpec, runs: Mapping[str, RunLike]) -> ClaimVerdict:
-    """Decide ``claim`` on the runs (by label); see the module docstring for each kind."""
-    verdict, summary, values = _evaluate(claim.check, runs)
-    return ClaimVerdict(claim=claim, verdict=verdict, summary=summary, values=values)
+    return ClaimSpec(id=cid, text=text, source=source, check=check, role=Role(role))

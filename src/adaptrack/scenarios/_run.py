@@ -12,8 +12,16 @@ from typing import Any
 import numpy as np
 
 from .._errors import AdaptrackError
-from ..analysis import LyapunovCheck, Metrics, lyapunov_check, metrics
-from ._claims import ClaimVerdict, evaluate_claim
+from ..analysis import (
+    LyapunovCheck,
+    Metrics,
+    derived_signal,
+    extra_metrics,
+    lyapunov_check,
+    metrics,
+)
+from ._checks import evaluate_claim
+from ._claims import ClaimVerdict
 from ._config import Scenario
 from ._designs import METHODS, DesignSpec
 from ._schema import ScenarioError
@@ -25,7 +33,6 @@ __all__ = [
     "ScenarioResult",
     "SensitivityPoint",
     "run_scenario",
-    "run_signal",
 ]
 
 #: Fraction of the run that forms the "tail" of every tail metric (the last 20 %).
@@ -43,9 +50,11 @@ class RunResult:
     component ``rms_e2_tail``, ``max_abs_e2_tail``, ...; ``max_abs_x``,
     ``max_abs_phat``, ``max_rel_parameter_error``; for Algorithm IV runs
     ``max_abs_epsilon``, ``max_abs_epsilon_tail``, ``max_abs_xi``, ``max_abs_xi_tail``,
-    None for other methods) and ``lyapunov_ok``, ``lyapunov_max_increase``,
-    ``lyapunov_slack``. ``signal(name)`` gives ``(t, |s(t)|)`` of a signal derived from
-    the states (:func:`run_signal`), which the ``signal_vanishes`` claims read.
+    None for other methods; :func:`adaptrack.analysis.extra_metrics`) and ``lyapunov_ok``,
+    ``lyapunov_max_increase``, ``lyapunov_slack``, ``lyapunov_samples``,
+    ``lyapunov_reason``. ``signal(name)`` gives ``(t, |s(t)|)`` of a signal derived from
+    the states (:func:`adaptrack.analysis.derived_signal`), which the ``signal_vanishes``
+    claims read.
     """
 
     spec: DesignSpec
@@ -90,11 +99,14 @@ class RunResult:
             "lyapunov_ok",
             "lyapunov_max_increase",
             "lyapunov_slack",
+            "lyapunov_samples",
+            "lyapunov_reason",
         ]
 
     def signal(self, name: str) -> tuple[np.ndarray, np.ndarray] | None:
-        """``(t, |signal(t)|)`` of a signal derived from the run (see :func:`run_signal`)."""
-        return run_signal(self.trajectory, name)
+        """``(t, |signal(t)|)`` of a signal derived from the run
+        (:func:`adaptrack.analysis.derived_signal`)."""
+        return derived_signal(self.trajectory, name)
 
     def metrics_record(self) -> dict[str, Any]:
         """The run's record of ``metrics.json`` (the documented contract, exactly)."""
@@ -104,6 +116,8 @@ class RunResult:
             "design": self.spec.method,
             "status": m.status,
             "status_reason": m.status_reason,
+            "complete": m.complete,
+            "t_stop": m.t_stop,
             "rms_e1": m.rms_e1,
             "rms_e1_tail": m.rms_e1_tail,
             "max_abs_e1_tail": m.max_abs_e1_tail,
@@ -222,88 +236,6 @@ def kernel_key(design: Any, trajectory: Any = None) -> str:
     return hashlib.sha256(design.content_key().encode()).hexdigest()[:20]
 
 
-def run_signal(traj: Any, name: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """``(t, |s(t)|)`` (Euclidean norm over components) of a signal derived from a run.
-
-    ``epsilon`` and ``xi``: the augmented error (4.3.12) and the prediction error (4.3.17)
-    of an ``augmented_error`` run, ``Sigma phat - w`` and ``e - s + eta - epsilon`` from
-    the saved controller states (:func:`~adaptrack.synthesis._augmented_error.
-    augmented_error_signals`); ``phat_dot``: the rate of the estimates, by second-order
-    differences on the output grid (``numpy.gradient``); ``e``: the tracking error vector;
-    ``c:<name>``: one controller state, by the name in ``traj.controller_names``.
-    None when the run does not have the signal (e.g. epsilon of an mrac run).
-    """
-    from ..synthesis._augmented_error import augmented_error_signals
-
-    t = np.asarray(traj.t, dtype=float)
-    e = np.asarray(traj.e, dtype=float).reshape(t.size, -1)
-    c = np.asarray(traj.c, dtype=float).reshape(t.size, -1)
-    phat = np.asarray(traj.phat, dtype=float).reshape(t.size, -1)
-    if name in ("epsilon", "xi"):
-        q = phat.shape[1]
-        if traj.design != "augmented_error" or c.shape[1] != q + e.shape[1] * q + 3 * e.shape[1]:
-            return None
-        eps, xi = augmented_error_signals(c, e, q)
-        return t, np.linalg.norm(eps if name == "epsilon" else xi, axis=1)
-    if name == "phat_dot":
-        if phat.shape[1] == 0 or t.size < 2:
-            return None
-        return t, np.linalg.norm(np.gradient(phat, t, axis=0), axis=1)
-    if name == "e":
-        return t, np.linalg.norm(e, axis=1)
-    if name.startswith("c:"):
-        names = list(traj.controller_names)
-        if name[2:] not in names:
-            return None
-        return t, np.abs(c[:, names.index(name[2:])])
-    return None
-
-
-def _tail_max(t: np.ndarray, v: np.ndarray) -> float:
-    return float(np.max(v[t >= t[-1] - TAIL_FRACTION * (t[-1] - t[0])]))
-
-
-def _tail_sign_changes(t: np.ndarray, v: np.ndarray) -> int | None:
-    """How often v changes sign in the tail window (exact zeros skipped): "oscillating"."""
-    if not v.size:
-        return None
-    w = v[t >= t[-1] - TAIL_FRACTION * (t[-1] - t[0])]
-    w = w[w != 0]
-    return int(np.count_nonzero(np.signbit(w[1:]) != np.signbit(w[:-1])))
-
-
-def _extra(traj: Any, m: Metrics) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for name in ("epsilon", "xi"):
-        sig = run_signal(traj, name)
-        out[f"max_abs_{name}"] = float(np.max(sig[1])) if sig and sig[1].size else None
-        out[f"max_abs_{name}_tail"] = _tail_max(*sig) if sig and sig[1].size else None
-    e = np.asarray(traj.e, dtype=float)
-    for i in range(1, e.shape[1] if e.ndim == 2 else 0):
-        mi = metrics(dataclasses.replace(traj, e=e[:, i : i + 1]), tail_fraction=TAIL_FRACTION)
-        for key in ("rms_e1", "rms_e1_tail", "max_abs_e1", "max_abs_e1_tail"):
-            out[key.replace("e1", f"e{i + 1}")] = getattr(mi, key)
-    for name in ("x", "u", "phat", "e", "y"):
-        arr = np.asarray(getattr(traj, name), dtype=float)
-        out[f"max_abs_{name}"] = float(np.max(np.abs(arr))) if arr.size else None
-    t = np.asarray(traj.t, dtype=float)
-    x = np.asarray(traj.x, dtype=float)
-    if t.size and x.size:
-        out["max_abs_x_tail"] = _tail_max(t, np.max(np.abs(x.reshape(t.size, -1)), axis=1))
-        out["e1_tail_sign_changes"] = _tail_sign_changes(t, e[:, 0] if e.ndim == 2 else e)
-    else:
-        out["max_abs_x_tail"] = out["e1_tail_sign_changes"] = None
-    p, ph = np.asarray(m.true_p), np.asarray(m.final_phat)
-    if ph.size and ph.size == p.size:
-        out["max_rel_parameter_error"] = float(
-            np.max(np.abs(ph - p) / np.maximum(np.abs(p), 1e-300))
-        )
-    else:
-        out["max_rel_parameter_error"] = None
-    out["final_phat"], out["true_p"] = m.final_phat, m.true_p
-    return out
-
-
 def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) -> RunResult:
     """Synthesize ``spec`` for the scenario's plant, simulate it and measure the run."""
     from ..sim import SimOptions, SimulationError, simulate
@@ -341,7 +273,7 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
         design=design,
         trajectory=traj,
         metrics=m,
-        extra=_extra(traj, m),
+        extra=extra_metrics(traj, m, tail_fraction=TAIL_FRACTION),
         lyapunov=lyapunov_check(traj, design=design),
         seconds=time.perf_counter() - t0,
         kernel_key=kernel_key(design, traj),
