@@ -97,3 +97,12 @@ def test_reproduction_doc_states_the_pinned_tallies(pinned):
 
 def _verdict(words: str) -> str:
     return {"hold": "holds", "holds": "holds", "do not hold": "does not hold"}.get(words, words)
+
+
+def test_the_comparison_catches_a_moved_number_and_a_missing_one():
+    want = {"a": 1.0, "b": "OK", "c": None}
+    assert _diff(want, {"a": 1.0 + 5e-7, "b": "OK", "c": None}, "x") == []
+    assert _diff(want, {"a": 1.0 + 2e-6, "b": "OK", "c": None}, "x") == [
+        "x/a: pinned 1.0, got 1.000002"
+    ]
+    assert len(_diff(want, {"a": 1.0, "b": "SINGULAR"}, "x")) == 2
