@@ -84,14 +84,63 @@ def test_usage_error_exit_2(capsys):
     assert main([]) == 2
 
 
+def _redecide(check: dict, values: dict, runs: dict) -> str | None:
+    """The verdict of a threshold check recomputed from its evidence (None: not such a
+    check). Only runs that finished, so the rule for unfinished runs does not enter."""
+    kind = check["kind"]
+    if kind not in ("metric_below", "metric_above", "tail_rms_below") or not all(
+        runs[lab]["complete"] for lab in next(iter(values.values()))
+    ):
+        return None
+    (vals,) = [v for k, v in values.items() if k not in ("unfinished", "unfinished_rule")]
+    if any(v is None for v in vals.values()):
+        return "not checked"
+    if kind == "metric_above":
+        return "holds" if all(v > check["above"] for v in vals.values()) else "does not hold"
+    limit = check["value"] if kind == "tail_rms_below" else check["below"]
+    return "holds" if all(v < limit for v in vals.values()) else "does not hold"
+
+
 def test_list_and_reproduce(tmp_path: Path, capsys):
+    from scenarios.pin_verdicts import PINNED
+
     assert main(["list"]) == 0
     assert "ex6_3_1" in capsys.readouterr().out
     assert main(["reproduce", "--quick", "--out", str(tmp_path / "r")]) == 0
+    out = capsys.readouterr().out
     report = (tmp_path / "r" / "plants.md").read_text()
     assert "| `flexible_arm_2link` |" in report
     records = json.loads((tmp_path / "r" / "plants.json").read_text())
     assert {r["name"] for r in records} >= {"ex3_8_1", "ex6_3_1"}
+
+    # claims.json: one record per claim of every bundled scenario, the pinned claims
+    # with their roles (quick runs are shortened, so the verdicts are not the pinned ones)
+    claims = json.loads((tmp_path / "r" / "claims.json").read_text())
+    pinned = json.loads(PINNED.read_text())["scenarios"]
+    assert [(c["scenario"], c["claim"], c["role"]) for c in claims] == [
+        (name, cid, rec["role"]) for name, sc in pinned.items() for cid, rec in sc["claims"].items()
+    ]
+    assert {c["verdict"] for c in claims} <= {"holds", "does not hold", "ambiguous", "not checked"}
+    # the command prints exactly those verdicts, and each run folder holds its own records
+    lines = [ln for ln in out.splitlines() if not ln.startswith("wrote ")]
+    assert lines == [f"{c['scenario']}/{c['claim']}: {c['verdict']}" for c in claims]
+    page = (tmp_path / "r" / "report.html").read_text()
+    for name in pinned:
+        own = json.loads((tmp_path / "r" / name / "claims.json").read_text())
+        assert own == [c for c in claims if c["scenario"] == name]
+        runs = {
+            r["label"]: r
+            for r in json.loads((tmp_path / "r" / name / "metrics.json").read_text())["runs"]
+        }
+        for c in own:
+            assert f"<code>{c['claim']}</code>" in page
+            ev = c["evidence"]
+            again = _redecide(ev["check"], ev["values"], runs)
+            assert again in (None, c["verdict"]), (name, c["claim"], again, c["verdict"])
+    # the summary states the three tallies of claims.json
+    for role in ("thesis", "adaptrack", "variant"):
+        n = sum(c["role"] == role for c in claims)
+        assert f"<li><b>{role}</b>: {n} (" in page
 
 
 def test_console_script_module_entry():

@@ -108,6 +108,12 @@ def test_sensitivity_table_and_escaping():
     evil = dataclasses.replace(result.scenario, title="<script>alert(1)</script>")
     html = scenario_section(dataclasses.replace(result, scenario=evil), {})
     assert "<script>" not in html and "&lt;script&gt;" in html
-    assert "Sensitivity to the settings" in html and "P1(0) scale" in html
+    assert "Sensitivity to Gamma and P1(0)" in html and "P1(0) scale" in html
+    # a user's own scenario (no source) is not spoken of as the thesis's
+    assert "the thesis" not in html.lower()  # ("thesis silent" is the file's own text)
+    cited = dataclasses.replace(evil, source="thesis section 3.8")
+    html = scenario_section(dataclasses.replace(result, scenario=cited), {})
+    assert "Sensitivity to the settings the thesis does not give" in html
+    assert "Settings the source does not give" in html and "the thesis&#x27;s claim" in html
     doc = html_document("t", [html])
     assert doc.startswith("<!DOCTYPE html>") and re.search(r"<style>.*</style>", doc, re.S)

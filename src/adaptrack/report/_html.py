@@ -32,6 +32,7 @@ td.num { text-align: right; font-family: ui-monospace, monospace; white-space: n
 .holds { background: #d7f0d4; color: #185c12; }
 .does-not-hold { background: #f8d3d0; color: #8a1b12; }
 .ambiguous { background: #fbeec2; color: #6d5300; }
+.not-checked { background: #e4e4e4; color: #444; }
 .note { background: #f4f4f4; border-left: 4px solid #888; padding: .5em 1em; }
 .quick { background: #fbeec2; border-left: 4px solid #c49a00; padding: .5em 1em; }
 pre { background: #f7f7f7; padding: .6em; overflow-x: auto; font-size: .85em; }
@@ -80,15 +81,37 @@ def table(
 
 
 def badge(verdict: str) -> str:
-    return f'<span class="verdict {verdict.replace(" ", "-")}">{_e(verdict)}</span>'
+    """A verdict as a coloured label (its CSS class is the verdict with dashes)."""
+    return f'<span class="verdict {str(verdict).replace(" ", "-")}">{_e(verdict)}</span>'
 
 
-def verdict_counts(results: Sequence[ScenarioResult]) -> dict[str, int]:
-    counts = {"holds": 0, "does not hold": 0, "ambiguous": 0}
+def verdict_counts(results: Sequence[ScenarioResult]) -> dict[str, dict[str, int]]:
+    """``{role: {verdict: count}}`` over every claim of the results (every role and
+    verdict present, zeros included, in the order of the enums).
+
+    Parameters
+    ----------
+    results
+        Scenario results.
+
+    Returns
+    -------
+    dict
+        Counts by role, then by verdict (string values of ``Role`` and ``Verdict``).
+    """
+    from ..scenarios import Role, Verdict
+
+    counts = {str(r): {str(v): 0 for v in Verdict} for r in Role}
     for r in results:
         for c in r.claims:
-            counts[c.verdict] = counts.get(c.verdict, 0) + 1
+            counts[str(c.claim.role)][str(c.verdict)] += 1
     return counts
+
+
+def cites_a_source(result: ScenarioResult) -> bool:
+    """Whether the scenario cites a source (the thesis, for the bundled ones): only then
+    does the report speak of what the source says or does not give."""
+    return bool(result.scenario.source.strip())
 
 
 def _options(opts: Mapping[str, Any]) -> str:
@@ -136,7 +159,9 @@ def _settings(result: ScenarioResult) -> str:
 def _assumptions(result: ScenarioResult) -> str:
     items = result.scenario.assumptions
     if not items:
-        return "<p>The thesis gives every setting this scenario uses.</p>"
+        if cites_a_source(result):
+            return "<p>The source gives every setting this scenario uses.</p>"
+        return "<p>The scenario lists no choices.</p>"
     return table(
         ("setting", "what we chose", "why"), [(a.setting, a.value, a.reason) for a in items]
     )
@@ -181,22 +206,31 @@ def _metrics(result: ScenarioResult) -> str:
     return table(head, rows, numeric=set(range(3, 13)))
 
 
+_ROLE_NAMES = {
+    "thesis": "the thesis's claim",
+    "variant": "a thesis claim at a setting that is not the thesis's",
+    "adaptrack": "adaptrack's own check or record, not a thesis claim",
+}
+
+
 def _claims(result: ScenarioResult) -> str:
+    cites = cites_a_source(result)
     rows = []
     for c in result.claims:
         check = json.dumps(c.claim.check.raw)
+        role = str(c.claim.role)
         rows.append(
             (
-                f"<code>{_e(c.claim.id)}</code>",
+                f"<code>{_e(c.claim.id)}</code>"
+                + (f"<br><small>{_e(_ROLE_NAMES.get(role, role))}</small>" if cites else ""),
                 f"“{_e(c.claim.text)}”<br><small>{_e(c.claim.source)}</small>",
                 f"<code>{_e(check)}</code>",
                 badge(c.verdict),
                 _e(c.summary),
             )
         )
-    return table(
-        ("claim", "the thesis says", "check", "verdict", "the numbers"), rows, raw={0, 1, 2, 3, 4}
-    )
+    said = "the sentence and where it is from" if cites else "the claim"
+    return table(("claim", said, "check", "verdict", "the numbers"), rows, raw={0, 1, 2, 3, 4})
 
 
 def _sensitivity(result: ScenarioResult, figures: Mapping[str, bytes]) -> str:
@@ -221,7 +255,9 @@ def _sensitivity(result: ScenarioResult, figures: Mapping[str, bytes]) -> str:
         )
     n = 7
     out = [
-        "<h3>Sensitivity to the settings the thesis does not give</h3>",
+        "<h3>Sensitivity to the settings the thesis does not give</h3>"
+        if cites_a_source(result)
+        else "<h3>Sensitivity to Gamma and P1(0)</h3>",
         f"<p>The design <code>{_e(sens.design)}</code> re-run with Gamma = each value times I "
         "and P1(0) = each scale times the chosen P1(0); the other settings as above. The last "
         "columns give each claim's verdict when this run replaces the chosen one.</p>",
@@ -271,7 +307,9 @@ def scenario_section(
     h, h3 = f"h{level}", f"h{level + 1}"
     out = [
         f'<{h} id="{_e(s.name)}">{_e(s.title)}</{h}>',
-        f"<p><b>Scenario</b> <code>{_e(s.name)}</code>; <b>source</b>: {_e(s.source)}</p>",
+        f"<p><b>Scenario</b> <code>{_e(s.name)}</code>"
+        + (f"; <b>source</b>: {_e(s.source)}" if cites_a_source(result) else "")
+        + "</p>",
     ]
     if s.quick:
         out.append(
@@ -283,7 +321,11 @@ def scenario_section(
         f"<p>{_e(s.description)}</p>".replace("\n", " "),
         f"<{h3}>Settings</{h3}>",
         _settings(result),
-        f"<{h3}>Settings the thesis does not give, and what we chose</{h3}>",
+        (
+            f"<{h3}>Settings the source does not give, and what we chose</{h3}>"
+            if cites_a_source(result)
+            else f"<{h3}>Choices</{h3}>"
+        ),
         _assumptions(result),
         f"<{h3}>Claims and verdicts</{h3}>",
         _claims(result),

@@ -12,12 +12,11 @@
 
 from __future__ import annotations
 
-import json
 import platform
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from .._version import __version__
 from ._html import _e, badge, html_document, scenario_section, table, verdict_counts
@@ -80,8 +79,35 @@ def _stamp() -> str:
     )
 
 
+_TALLY = {
+    "thesis": "claims of the thesis at its printed settings",
+    "adaptrack": "adaptrack's own correctness checks and records",
+    "variant": "thesis claims at clearly labelled settings that are not the thesis's",
+}
+
+
+def tally(counts: dict[str, dict[str, int]]) -> str:
+    """One HTML list item per role: ``<b>role</b>: n (what): a hold, b do not hold, ...``.
+
+    Parameters
+    ----------
+    counts
+        From :func:`verdict_counts`.
+
+    Returns
+    -------
+    str
+        An HTML ``<ul>``.
+    """
+    items = []
+    for role, by_verdict in counts.items():
+        n = sum(by_verdict.values())
+        parts = ", ".join(f"{k} {v}" for v, k in by_verdict.items() if k) or "none"
+        items.append(f"<li><b>{_e(role)}</b>: {n} ({_e(_TALLY.get(role, role))}): {_e(parts)}</li>")
+    return "<ul>" + "".join(items) + "</ul>"
+
+
 def _summary(results: Sequence[ScenarioResult]) -> str:
-    counts = verdict_counts(results)
     rows = []
     for r in results:
         for c in r.claims:
@@ -89,17 +115,18 @@ def _summary(results: Sequence[ScenarioResult]) -> str:
                 (
                     f'<a href="#{_e(r.scenario.name)}">{_e(r.scenario.name)}</a>',
                     f"<code>{_e(c.claim.id)}</code>",
+                    _e(str(c.claim.role)),
                     _e(c.claim.text),
                     badge(c.verdict),
                 )
             )
     return (
         "<h2>Summary</h2>"
-        f"<p>{counts['holds']} claims hold, {counts['does not hold']} do not hold, "
-        f"{counts['ambiguous']} are ambiguous. Verdicts are computed from the numbers with "
-        "thresholds fixed in the scenario files before the runs; nothing was tuned until a "
-        "claim held.</p>"
-        + table(("scenario", "claim", "the thesis says", "verdict"), rows, raw={0, 1, 2, 3})
+        + tally(verdict_counts(results))
+        + "<p>Verdicts are computed from the numbers with thresholds fixed in the scenario "
+        "files before the runs; nothing was tuned until a claim held. A run that did not "
+        "finish is decided by its check's stated rule (by default it counts as failed).</p>"
+        + table(("scenario", "claim", "role", "the sentence", "verdict"), rows, raw={0, 1, 2, 3, 4})
     )
 
 
@@ -191,8 +218,3 @@ def reproduce(
     path = out / "report.html"
     path.write_text(page, encoding="utf-8")
     return path
-
-
-def load_claims(path: str | Path) -> list[dict[str, Any]]:
-    """Read a ``claims.json`` written by :func:`reproduce`."""
-    return json.loads(Path(path).read_text(encoding="utf-8"))
