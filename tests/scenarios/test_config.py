@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import sympy as sp
 
+from _tolerances import ROUNDING_ATOL, ROUNDING_RTOL
 from adaptrack.scenarios import (
     ScenarioError,
     bundled_scenarios,
@@ -137,8 +139,17 @@ def test_expression_reference_uses_the_safe_parser():
 )
 def test_reference_kinds(table, expect):
     text = SCENARIO.replace('kind = "sinusoid"\namplitude = 0.25\nfrequency = 2.0', table)
-    got = parse_scenario(text).reference[0].build().expressions[0]
-    assert float(sp.N((got - expect).subs(TIME, 0.7))) == pytest.approx(0.0, abs=1e-12)
+    ref = parse_scenario(text).reference[0].build()
+    # exactly: the file's numbers are dyadic floats, so their rationals are exact, and
+    # every derivative the controllers use (up to the fourth) is the expected one
+    got = [sp.nsimplify(d, rational=True) for d in ref.derivatives(4)]
+    want = [sp.diff(expect, TIME, k) for k in range(5)]
+    assert [sp.expand(g - w) for g, w in zip(got, want, strict=True)] == [0] * 5
+    # and the compiled evaluation of the same reference, at many points
+    ts = np.linspace(-3.0, 7.0, 101)
+    vals = ref.evaluate(ts, 4)
+    exact = np.array([[float(w.subs(TIME, t)) for w in want] for t in ts])
+    np.testing.assert_allclose(vals, exact, rtol=ROUNDING_RTOL, atol=ROUNDING_ATOL)
 
 
 def test_quintic_order_checked():
