@@ -25,8 +25,14 @@ LAYERS = [
 ROOT = Path(adaptrack.__file__).parent
 # modules at the package root that any layer may use
 SHARED = {"_errors", "_sources", "_version"}
-# only these layers may import matplotlib or a CLI library (STYLE.md habit 2)
+# only these layers may import matplotlib or a CLI library: figures and HTML belong to
+# the report layer, so every other layer stays importable and testable without them
 PRESENTATION = {"report", "cli"}
+# ... and this one module, lazily: Trajectory.plot() gives a quick look at one run from
+# the object itself (as python-control's response objects plot themselves), which a user
+# of the simulator expects without importing the report layer; it imports matplotlib
+# inside plot() only, so importing adaptrack.sim never loads it
+PLOT_MODULES = {("sim", "_plot")}
 
 
 def _is_type_checking(test: ast.expr) -> bool:
@@ -35,10 +41,11 @@ def _is_type_checking(test: ast.expr) -> bool:
     )
 
 
-def _module_level(tree: ast.AST):
+def _module_level(tree: ast.AST, *, into_functions: bool = False):
     """Nodes that run when the module is imported: everything except the bodies of
     functions and lambdas and of ``if TYPE_CHECKING:`` (class bodies and other
-    top-level if/try blocks do run)."""
+    top-level if/try blocks do run). ``into_functions``: the bodies of functions too
+    (every import that can ever run; only ``TYPE_CHECKING`` blocks are left out)."""
     stack = [tree]
     while stack:
         node = stack.pop()
@@ -50,18 +57,26 @@ def _module_level(tree: ast.AST):
         stack += [
             child
             for child in children
-            if not isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda)
+            if into_functions
+            or not isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda)
         ]
 
 
 def _imports(
-    path: Path, package: list[str], *, module_level_only: bool = False
+    path: Path, package: list[str], *, module_level_only: bool = False, runtime: bool = False
 ) -> list[tuple[str, int]]:
     """Imported module names with their lines; ``module_level_only`` skips imports
-    inside functions (lazy imports, which run only when the function is called)."""
+    inside functions (lazy imports, which run only when the function is called);
+    ``runtime`` skips only the ``if TYPE_CHECKING:`` blocks (imports that never run)."""
     out = []
     tree = ast.parse(path.read_text(), filename=str(path))
-    for node in _module_level(tree) if module_level_only else ast.walk(tree):
+    if module_level_only:
+        nodes = _module_level(tree)
+    elif runtime:
+        nodes = _module_level(tree, into_functions=True)
+    else:
+        nodes = ast.walk(tree)
+    for node in nodes:
         if isinstance(node, ast.Import):
             out += [(a.name, node.lineno) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -83,12 +98,16 @@ def test_layers_import_only_earlier_layers():
             continue
         layer = LAYERS.index(parts[1])
         package = parts[:-1]
-        # matplotlib: a lazy import inside a function is allowed anywhere (it loads only
-        # when a plot is asked for); at module level only in the presentation layers
+        # matplotlib: only the presentation layers import it; sim/_plot.py lazily, inside
+        # its functions; annotations under TYPE_CHECKING (never run) are allowed anywhere
         if parts[1] not in PRESENTATION:
-            for mod, line in _imports(path, package, module_level_only=True):
+            lazy_ok = (parts[1], parts[-1]) in PLOT_MODULES
+            for mod, line in _imports(
+                path, package, module_level_only=lazy_ok, runtime=not lazy_ok
+            ):
                 if mod.split(".")[0] == "matplotlib":
-                    problems.append(f"{rel}:{line} imports matplotlib at module level")
+                    where = "at module level" if lazy_ok else "outside report, cli, sim/_plot"
+                    problems.append(f"{rel}:{line} imports matplotlib {where}")
         # layers: every import counts, lazy ones too
         for mod, line in _imports(path, package):
             bits = mod.split(".")
@@ -143,3 +162,16 @@ def test_importing_adaptrack_does_not_load_matplotlib():
         env=env,
     )
     assert out.stdout.strip() == "False"
+
+
+def test_matplotlib_outside_presentation_is_caught(tmp_path):
+    # a lazy import inside a function of a non-presentation module is a violation now
+    src = tmp_path / "m.py"
+    src.write_text(
+        "if TYPE_CHECKING:\n    from matplotlib.figure import Figure\n"
+        "def draw():\n    from matplotlib.figure import Figure\n"
+    )
+    runtime = [m for m, _ in _imports(src, ["adaptrack", "scenarios"], runtime=True)]
+    assert runtime == ["matplotlib.figure"]  # the lazy one; the TYPE_CHECKING one never runs
+    top = [m for m, _ in _imports(src, ["adaptrack", "sim"], module_level_only=True)]
+    assert top == []

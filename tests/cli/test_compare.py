@@ -13,6 +13,7 @@ import pytest
 import adaptrack
 from adaptrack.analysis import metrics
 from adaptrack.cli import main
+from adaptrack.report import comparison_figures
 from adaptrack.scenarios import COLUMNS, TAIL_FRACTION, bundled_scenarios
 
 try:  # the simulator is built in parallel; say so instead of failing to import
@@ -36,6 +37,7 @@ TOP_KEYS = {
     "run_folder",
 }
 LABELS = ["exact", "nonadaptive", "mrac", "pole_placement"]
+FIGURES = ("tracking", "e1", "u", "x", "beta_hat", "phat")
 # the metrics of the table that analysis.metrics computes (same names)
 METRIC_COLUMNS = (
     "rms_e1",
@@ -84,11 +86,11 @@ def test_compare_exit_code_and_files(compared):
     assert err.count("[sec4_2_5 ") == 4  # one progress line per run
     for name in ("comparison.json", "comparison.md", "compare.html"):
         assert (folder / name).is_file()
-    for fig in ("e1", "u", "phat"):
+    for fig in FIGURES:
         assert (folder / "figures" / f"{fig}.png").stat().st_size > 0
         assert (folder / "figures" / f"{fig}.svg").read_text().lstrip().startswith("<?xml")
     page = (folder / "compare.html").read_text()
-    assert page.count("data:image/png;base64,") == 3
+    assert page.count("data:image/png;base64,") == len(FIGURES)
     assert 'src="http' not in page and "<script" not in page
     md = (folder / "comparison.md").read_text()
     assert all(f"| {label} |" in md for label in LABELS)
@@ -106,10 +108,11 @@ def test_comparison_json_keys(compared):
     assert [c["claim"] for c in data["claims"]] == [
         "exact-is-best",
         "nonadaptive-large-error",
+        "nonadaptive-10x-adaptive",
         "adaptive-errors-converge",
         "algorithm-II-better-transient",
     ]
-    assert data["figures"] == ["e1", "u", "phat"]
+    assert data["figures"] == list(FIGURES)
 
 
 def test_table_equals_metrics_of_saved_data(compared):
@@ -131,7 +134,7 @@ def test_python_api_matches_returned_trajectories(tmp_path):
         m = metrics(run.trajectory, tail_fraction=TAIL_FRACTION).to_dict()
         assert all(_same(r[k], m[k]) for k in METRIC_COLUMNS)
         assert r["lyapunov_ok"] == run.lyapunov.ok
-    assert set(comp.figures()) == {"e1", "u", "phat"}
+    assert set(comparison_figures(comp)) == set(FIGURES)
 
 
 def test_bad_scenario_is_exit_2(tmp_path: Path, capsys):

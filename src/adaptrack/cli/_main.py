@@ -135,6 +135,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from ..report import write_comparison
     from ..scenarios import compare, load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -143,6 +144,7 @@ def _compare(args: argparse.Namespace) -> int:
         print(_run_line(f"{scenario.name} ", i, total, run), file=sys.stderr, flush=True)
 
     comp = compare(scenario, out_dir=args.out, quick=args.quick, progress=progress)
+    write_comparison(comp)
     for r in comp.rows:
         tail = "undefined" if r["max_abs_e1_tail"] is None else f"{r['max_abs_e1_tail']:.3g}"
         print(f"{r['label']}: {r['status']}, max_abs_e1_tail {tail}")

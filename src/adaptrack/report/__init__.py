@@ -1,8 +1,10 @@
-"""Reports: the plant analysis (Markdown), run reports and the reproduction (HTML).
+"""Reports: the plant analysis (Markdown), run reports, comparisons and the reproduction.
 
 matplotlib is imported lazily, only when figures are drawn, with the Agg canvas.
 """
 
+from ._compare import comparison_figures as comparison_figures
+from ._compare import write_comparison as write_comparison
 from ._plants import analyze_bundled as analyze_bundled
 from ._plants import plants_report as plants_report
 from ._plants import write_plants_report as write_plants_report
@@ -11,8 +13,10 @@ from ._reproduce import write_run_report as write_run_report
 
 __all__ = [
     "analyze_bundled",
+    "comparison_figures",
     "plants_report",
     "reproduce",
+    "write_comparison",
     "write_plants_report",
     "write_run_report",
 ]

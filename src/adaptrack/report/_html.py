@@ -294,6 +294,8 @@ _CAPTIONS = {
     "e1": "tracking error e1 = y - y_d (top) and |e1| on a log scale (bottom), every run",
     "e2": "second error component e2 (velocity error when yhat2 = x2), every run",
     "u": "control input u, every run",
+    "x": "plant states, every run",
+    "beta_hat": "|beta_hat|, the distance of the estimated model to its singular set (log scale)",
     "phat": "parameter estimates of the adaptive runs, true values dashed",
     "V": "Lyapunov function V of the adaptive runs (log scale); it must not increase",
 }

@@ -1,41 +1,26 @@
 """Controller comparison: every design of a scenario on the same plant and reference.
 
 :func:`compare` runs a scenario's designs with :func:`run_scenario` (the
-sensitivity sweep is left out: a comparison is of the designs as written),
-tabulates one row of metrics per run and draws overlay figures of e1, u and
-phat (all runs on shared axes, the true parameter values dashed).
-
-With ``out_dir`` it writes ``out_dir/<scenario>-compare/``::
-
-    comparison.json    {"scenario", ..., "columns", "runs": [row, ...], "claims": [...]}
-    comparison.md      the table in Markdown
-    compare.html       one self-contained page (figures embedded as base64 PNG)
-    figures/<name>.png|svg   e1, u, phat (phat only when a run is adaptive)
-    <scenario>/        the run folder of run_scenario (config, data/<label>.nc, metrics, claims)
-
-The keys of a row are :data:`COLUMNS` (documented in ``docs/scenarios.md``).
-matplotlib is imported only inside the figure functions.
+sensitivity sweep is left out: a comparison is of the designs as written) and
+tabulates one row of metrics per run (keys :data:`COLUMNS`, documented in
+``docs/scenarios.md``). With ``out_dir`` the run folder
+``out_dir/<scenario>-compare/<scenario>/`` is written;
+:func:`adaptrack.report.write_comparison` adds ``comparison.json``,
+``comparison.md``, the overlay figures and ``compare.html`` beside it (figures
+and HTML belong to the report layer).
 """
 
 from __future__ import annotations
 
-import base64
 import dataclasses
-import html
-import io
-import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
+from typing import Any
 
 from ._config import Scenario, load_scenario
-from ._output import clean_json, dump_json
+from ._output import clean_json
 from ._run import TAIL_FRACTION, Progress, RunResult, ScenarioResult, run_scenario
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
 
 __all__ = ["COLUMNS", "Comparison", "compare"]
 
@@ -62,7 +47,7 @@ COLUMNS: tuple[str, ...] = (
     "lyapunov_ok",
     "lyapunov_max_increase",
 )
-#: columns of the Markdown / HTML table (the vectors and the reason are left to the JSON)
+#: columns of the Markdown table (the vectors and the reason are left to the JSON)
 _SHOWN = (
     "label",
     "design",
@@ -77,7 +62,6 @@ _SHOWN = (
     "final_parameter_error",
     "lyapunov_ok",
 )
-_STYLES = ("-", "--", "-.", ":")
 
 
 def row(run: RunResult) -> dict[str, Any]:
@@ -109,11 +93,11 @@ def row(run: RunResult) -> dict[str, Any]:
 
 @dataclass(frozen=True, kw_only=True)
 class Comparison:
-    """The result of :func:`compare`: the runs, one table row per run, the figures.
+    """The result of :func:`compare`: the runs and one table row per run.
 
-    ``rows`` holds one dict per run with the keys :data:`COLUMNS`;
-    :meth:`figures` draws the overlay figures (matplotlib ``Figure`` objects);
-    ``out_dir`` is ``<out_dir>/<scenario>-compare`` when the comparison was written.
+    ``rows`` holds one dict per run with the keys :data:`COLUMNS`; ``out_dir`` is
+    ``<out_dir>/<scenario>-compare`` when the run folder was written. The figures are
+    :func:`adaptrack.report.comparison_figures` of it.
     """
 
     scenario: Scenario
@@ -131,8 +115,14 @@ class Comparison:
                 return r
         raise KeyError(label)
 
-    def to_json(self) -> dict[str, Any]:
-        """``comparison.json`` (plain JSON types; non-finite numbers as null)."""
+    def to_json(self, *, figures: Sequence[str] = ()) -> dict[str, Any]:
+        """``comparison.json`` (plain JSON types; non-finite numbers as null).
+
+        Parameters
+        ----------
+        figures
+            The names of the figures written beside it (``report.write_comparison``).
+        """
         first = self.result.runs[0].metrics if self.result.runs else None
         return clean_json(
             {
@@ -146,10 +136,15 @@ class Comparison:
                 "columns": list(COLUMNS),
                 "runs": list(self.rows),
                 "claims": [
-                    {"claim": c.claim.id, "verdict": c.verdict, "summary": c.summary}
+                    {
+                        "claim": c.claim.id,
+                        "role": str(c.claim.role),
+                        "verdict": str(c.verdict),
+                        "summary": c.summary,
+                    }
                     for c in self.result.claims
                 ],
-                "figures": list(figure_names(self.result.runs)),
+                "figures": list(figures),
                 "run_folder": self.scenario.name,
             }
         )
@@ -174,10 +169,6 @@ class Comparison:
                 lines.append(f"| {c.claim.id} | {c.verdict} | {c.summary.replace('|', '/')} |")
         return "\n".join(lines) + "\n"
 
-    def figures(self) -> dict[str, Figure]:
-        """The overlay figures by name: ``e1``, ``u`` and (with an adaptive run) ``phat``."""
-        return overlay_figures(self.result.runs, self.scenario.name)
-
 
 def _fmt(v: Any) -> str:
     if v is None:
@@ -187,155 +178,6 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"
     return str(v)
-
-
-# ------------------------------------------------------------------ figures
-def _figure(rows: int) -> tuple[Figure, list[Any]]:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8.0, 2.8 * rows + 0.6), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, [fig.add_subplot(rows, 1, i + 1) for i in range(rows)]
-
-
-def _styles(runs: tuple[RunResult, ...] | list[RunResult]):
-    for i, run in enumerate(runs):
-        label = (
-            run.label
-            if run.ok
-            else f"{run.label} ({run.status} at t = {run.trajectory.t_stop:.3g})"
-        )
-        yield (
-            run,
-            label,
-            {"color": f"C{i % 10}", "linestyle": _STYLES[(i // 10) % 4], "linewidth": 1.1},
-        )
-
-
-def _finish(ax: Any, ylabel: str) -> None:
-    ax.set_ylabel(ylabel)
-    ax.grid(True, alpha=0.3)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize="small", loc="best")
-
-
-def figure_names(runs: tuple[RunResult, ...] | list[RunResult]) -> tuple[str, ...]:
-    adaptive = any(r.trajectory.phat.shape[1] > 0 for r in runs)
-    return ("e1", "u", "phat") if adaptive else ("e1", "u")
-
-
-def overlay_figures(runs: tuple[RunResult, ...] | list[RunResult], title: str) -> dict[str, Figure]:
-    """e1 (linear and |e1| on a log axis), u and phat of every run on shared axes."""
-    figs: dict[str, Any] = {}
-    fig, (ax, axlog) = _figure(2)
-    peak = max(
-        (float(np.nanmax(np.abs(r.trajectory.e[:, 0]))) for r in runs if r.trajectory.e.shape[0]),
-        default=1.0,
-    )
-    floor = max(peak, 1e-300) * 1e-10
-    for run, label, style in _styles(runs):
-        t, e = run.trajectory.t, run.trajectory.e[:, 0]
-        ax.plot(t, e, label=label, **style)
-        axlog.semilogy(t, np.maximum(np.abs(e), floor), **style)
-    axlog.set_ylim(bottom=floor)
-    _finish(ax, "e1")
-    _finish(axlog, "|e1| (log)")
-    axlog.set_xlabel("t [s]")
-    fig.suptitle(f"{title}: tracking error e1 of every controller")
-    figs["e1"] = fig
-
-    fig, (ax,) = _figure(1)
-    for run, label, style in _styles(runs):
-        ax.plot(run.trajectory.t, run.trajectory.u[:, 0], label=label, **style)
-    ax.set_xlabel("t [s]")
-    _finish(ax, "u")
-    fig.suptitle(f"{title}: control input u of every controller")
-    figs["u"] = fig
-
-    adaptive = [r for r in runs if r.trajectory.phat.shape[1] > 0]
-    if adaptive:
-        names = adaptive[0].trajectory.parameter_names
-        true = adaptive[0].trajectory.true_parameters
-        fig, axes = _figure(len(names))
-        for j, ax in enumerate(axes):
-            for run, label, style in _styles(adaptive):
-                ax.plot(run.trajectory.t, run.trajectory.phat[:, j], label=label, **style)
-            ax.axhline(
-                true[j],
-                color="black",
-                linestyle="--",
-                linewidth=1.2,
-                label=f"true {names[j]} = {true[j]:g}",
-            )
-            _finish(ax, f"{names[j]}hat")
-        axes[-1].set_xlabel("t [s]")
-        fig.suptitle(f"{title}: parameter estimates (true values dashed)")
-        figs["phat"] = fig
-    return figs
-
-
-def _save(fig: Figure, folder: Path, name: str) -> bytes:
-    folder.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    png = buf.getvalue()
-    (folder / f"{name}.png").write_bytes(png)
-    svg = io.StringIO()
-    fig.savefig(svg, format="svg")
-    (folder / f"{name}.svg").write_text(svg.getvalue(), encoding="utf-8")
-    return png
-
-
-def _html(comp: Comparison, pngs: dict[str, bytes]) -> str:
-    e = html.escape
-    head = "".join(f"<th>{e(k)}</th>" for k in _SHOWN)
-    body = "".join(
-        "<tr>" + "".join(f"<td>{e(_fmt(r[k]))}</td>" for k in _SHOWN) + "</tr>" for r in comp.rows
-    )
-    claims = "".join(
-        f"<tr><td>{e(c.claim.id)}</td><td>{e(c.verdict)}</td><td>{e(c.summary)}</td></tr>"
-        for c in comp.result.claims
-    )
-    figs = "".join(
-        f'<figure><img alt="{e(name)}" src="data:image/png;base64,'
-        f'{base64.b64encode(png).decode("ascii")}"><figcaption>{e(name)}</figcaption></figure>'
-        for name, png in pngs.items()
-    )
-    claim_table = (
-        (
-            f"<h2>Claims</h2><table><tr><th>claim</th><th>verdict</th><th>numbers</th>"
-            f"</tr>{claims}</table>"
-        )
-        if claims
-        else ""
-    )
-    return (
-        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
-        f"<title>adaptrack compare: {e(comp.scenario.name)}</title><style>"
-        "body{font-family:sans-serif;max-width:70em;margin:1em auto;padding:0 1em}"
-        "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #ccc;"
-        "padding:2px 6px;text-align:right}img{max-width:100%}</style></head><body>"
-        f"<h1>Comparison: {e(comp.scenario.title)}</h1>"
-        f"<p>Scenario <code>{e(comp.scenario.name)}</code>"
-        f"{' (quick)' if comp.scenario.quick else ''}; tail = the last 20 % of the run.</p>"
-        f"<h2>Metrics</h2><table><tr>{head}</tr>{body}</table>{claim_table}"
-        f"<h2>Figures</h2>{figs}</body></html>\n"
-    )
-
-
-def write_comparison(comp: Comparison) -> Path:
-    """Write comparison.json, comparison.md, figures and compare.html into ``comp.out_dir``."""
-    folder = comp.out_dir
-    if folder is None:
-        raise ValueError("the comparison has no out_dir")
-    folder.mkdir(parents=True, exist_ok=True)
-    dump_json(folder / "comparison.json", comp.to_json())
-    (folder / "comparison.md").write_text(comp.to_markdown(), encoding="utf-8")
-    pngs = {name: _save(fig, folder / "figures", name) for name, fig in comp.figures().items()}
-    path = folder / "compare.html"
-    path.write_text(_html(comp, pngs), encoding="utf-8")
-    return path
 
 
 def compare(
@@ -352,7 +194,9 @@ def compare(
     scenario_or_name
         A :class:`Scenario`, a bundled scenario name or a scenario file.
     out_dir
-        When given, ``out_dir/<scenario>-compare/`` is written (module docstring).
+        When given, the run folder ``out_dir/<scenario>-compare/<scenario>/`` is written
+        and ``Comparison.out_dir`` set; ``adaptrack.report.write_comparison(comp)`` then
+        writes the table, figures and page (module docstring).
     quick
         Use ``scenario.quick_version()`` (a smoke test).
     progress
@@ -380,11 +224,4 @@ def compare(
     comp = Comparison(
         scenario=scenario, result=result, rows=tuple(row(r) for r in result.runs), out_dir=folder
     )
-    if folder is not None:
-        write_comparison(comp)
     return comp
-
-
-def load_comparison(path: str | Path) -> dict[str, Any]:
-    """Read a ``comparison.json`` back (a plain dict)."""
-    return json.loads(Path(path).read_text(encoding="utf-8"))
