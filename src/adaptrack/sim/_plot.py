@@ -1,4 +1,9 @@
-"""A quick-look figure of a Trajectory: one axis per signal against time.
+"""A quick-look figure of a Trajectory, or of several overlaid: one axis per signal.
+
+:func:`plot` draws one run (``Trajectory.plot``) or overlays several (a sequence of
+trajectories): then each run keeps one colour on every axis, the legend names the
+runs, a run that stopped early is marked at its ``t_stop`` in its colour, and a note
+such as "not adaptive" appears only on an axis where no run has anything to draw.
 
 matplotlib is imported inside :func:`plot` only. The figure is built with the
 object-oriented API (``matplotlib.figure.Figure``), not pyplot: no backend is
@@ -39,6 +44,11 @@ _EMPTY_NOTE = {
     "phat": "no estimates (the design is not adaptive)",
     "V": "no Lyapunov function (the design is not adaptive)",
     "c": "no controller state (static controller)",
+}
+_EMPTY_OVERLAY_NOTE = {
+    "phat": "no estimates (no run is adaptive)",
+    "V": "no Lyapunov function (no run is adaptive)",
+    "c": "no controller state (every controller is static)",
 }
 
 
@@ -96,42 +106,137 @@ def _lines(traj: Trajectory, signal: str) -> tuple[str, list[tuple[str, np.ndarr
     )
 
 
+def _run_name(traj: Trajectory, i: int) -> str:
+    return traj.label or " / ".join(s for s in (traj.plant, traj.design) if s) or f"run {i + 1}"
+
+
+def _resolve(trajs: Sequence[Trajectory], signal: str) -> tuple[str, list[list]]:
+    """Axis label and, per run, its lines; a run without the signal gets none (an
+    unknown name for every run is an error)."""
+    per: list[list] = []
+    label, errors = None, []
+    for traj in trajs:
+        try:
+            axis_label, lines = _lines(traj, signal)
+        except TrajectoryError as exc:
+            errors.append(exc)
+            per.append([])
+            continue
+        label = label or axis_label
+        per.append(lines)
+    if label is None:
+        raise errors[0]
+    return label, per
+
+
 def plot(
-    traj: Trajectory,
+    traj: Trajectory | Sequence[Trajectory],
     signals: Sequence[str] = ("e1", "u", "phat"),
     ax: Axes | Sequence[Axes] | None = None,
 ) -> Figure:
-    """Draw the signals of a run, one axis each; see :meth:`Trajectory.plot`."""
+    """Draw the signals of a run, or overlay several runs, one axis per signal.
+
+    Parameters
+    ----------
+    traj : Trajectory or sequence of Trajectory
+        One run (as :meth:`Trajectory.plot`), or several to overlay.
+    signals : sequence of str, default ("e1", "u", "phat")
+        As for :meth:`Trajectory.plot`.
+    ax : Axes or sequence of Axes, optional
+        One per signal; a new figure when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    TrajectoryError
+        For a signal no run has, an empty list of runs or a number of axes that does
+        not match the signals.
+    """
     if isinstance(signals, str):
         signals = (signals,)
     signals = tuple(signals)
     if not signals:
         raise TrajectoryError("signals is empty; name at least one, e.g. ('e1', 'u')")
-    resolved = [(s, *_lines(traj, s)) for s in signals]
+    if isinstance(traj, Trajectory):
+        return _plot_one(traj, signals, ax)
+    trajs = list(traj)
+    if not trajs or not all(isinstance(t, Trajectory) for t in trajs):
+        raise TrajectoryError(
+            "plot takes a Trajectory or a non-empty sequence of Trajectory objects"
+        )
+    if len(trajs) == 1:
+        return _plot_one(trajs[0], signals, ax)
+    return _overlay(trajs, signals, ax)
 
+
+def _new_axes(signals: tuple[str, ...], ax: Any) -> tuple[Figure, list[Any]]:
     if ax is None:
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=(7.0, 1.4 + 1.9 * len(signals)), layout="constrained")
-        axes = list(fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0])
-    else:
-        axes = [ax] if not isinstance(ax, Sequence | np.ndarray) else list(np.ravel(ax))
-        if len(axes) != len(signals):
-            raise TrajectoryError(
-                f"got {len(axes)} axes for {len(signals)} signals {signals}; pass one "
-                "Axes per signal, or ax=None for a new figure"
-            )
-        fig = _root_figure(axes[0])
+        return fig, list(fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0])
+    axes = [ax] if not isinstance(ax, Sequence | np.ndarray) else list(np.ravel(ax))
+    if len(axes) != len(signals):
+        raise TrajectoryError(
+            f"got {len(axes)} axes for {len(signals)} signals {signals}; pass one "
+            "Axes per signal, or ax=None for a new figure"
+        )
+    return _root_figure(axes[0]), axes
+
+
+_LINESTYLES = ("-", "--", ":", "-.")
+#: the gid of a "nothing to draw" note, so a later curve on the same axis removes it
+_NOTE_GID = "adaptrack-empty-note"
+
+
+def _overlay(trajs: list[Trajectory], signals: tuple[str, ...], ax: Any) -> Figure:
+    resolved = [(s, *_resolve(trajs, s)) for s in signals]
+    fig, axes = _new_axes(signals, ax)
+    names = [_run_name(t, i) for i, t in enumerate(trajs)]
+    for a, (signal, axis_label, per_run) in zip(axes, resolved, strict=True):
+        for i, (traj, lines) in enumerate(zip(trajs, per_run, strict=True)):
+            color = f"C{i % 10}"  # the run's colour, the same on every axis
+            t = np.asarray(traj.t, dtype=float)
+            for k, (label, values, style) in enumerate(lines):
+                ls = style.get("ls", _LINESTYLES[k % len(_LINESTYLES)])
+                text = names[i] if len(lines) == 1 else f"{names[i]}: {label}"
+                a.plot(t, values, color=color, ls=ls, label=text)
+            if lines and Status(traj.status) != Status.OK:
+                a.axvline(float(traj.t_stop), color=color, ls="--", lw=0.8)
+        if not any(per_run):
+            note = _EMPTY_OVERLAY_NOTE.get(signal.partition(":")[0], "nothing to draw")
+            a.text(0.5, 0.5, note, transform=a.transAxes, ha="center", va="center")
+        else:
+            a.legend(loc="best", fontsize="small")
+        a.set_ylabel(axis_label)
+        a.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t")
+    stopped = [n for n, t in zip(names, trajs, strict=True) if Status(t.status) != Status.OK]
+    title = f"{len(trajs)} runs" + (f"; stopped early: {', '.join(stopped)}" if stopped else "")
+    axes[0].set_title(textwrap.fill(title, width=90))
+    return fig
+
+
+def _plot_one(traj: Trajectory, signals: tuple[str, ...], ax: Any) -> Figure:
+    resolved = [(s, *_lines(traj, s)) for s in signals]
+
+    fig, axes = _new_axes(signals, ax)
 
     t = np.asarray(traj.t, dtype=float)
     stopped = Status(traj.status) != Status.OK
     for a, (signal, axis_label, lines) in zip(axes, resolved, strict=True):
+        if lines:  # drawing into given axes: an earlier run's "nothing here" note goes
+            for text in [x for x in a.texts if x.get_gid() == _NOTE_GID]:
+                text.remove()
         for label, values, style in lines:
             a.plot(t, values, label=label, **style)
-        if not lines:
+        if not lines and not a.lines:  # no note over a curve another run drew there
             note = _EMPTY_NOTE.get(signal.partition(":")[0], "nothing to draw")
-            a.text(0.5, 0.5, note, transform=a.transAxes, ha="center", va="center")
-        elif len(lines) > 1 or lines[0][0] != axis_label:
+            a.text(0.5, 0.5, note, transform=a.transAxes, ha="center", va="center", gid=_NOTE_GID)
+        elif lines and (len(lines) > 1 or lines[0][0] != axis_label):
             a.legend(loc="best", fontsize="small")
         if stopped:
             a.axvline(float(traj.t_stop), color="tab:red", ls="--", lw=0.8)
