@@ -276,7 +276,7 @@ def lyapunov_check(
         form += f" while |e| >= {float(e_min):.6g} (outside the dead zone)"
     if rec and not rec.get("guaranteed", True):
         form += f" (not implied by the proof: {rec.get('reason', '')})"
-    common = dict(
+    common: dict[str, Any] = dict(
         checked=True,
         slack=slack,
         rtol=rtol_v,

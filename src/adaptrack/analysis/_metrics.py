@@ -209,7 +209,7 @@ def metrics(traj: Trajectory, *, tail_fraction: float = 0.2, settle_band: float 
         p_error: float | None = float(np.linalg.norm(np.subtract(final_phat, true_p)))
     else:
         p_error = None
-    common = dict(
+    common: dict[str, Any] = dict(
         final_phat=final_phat,
         true_p=true_p,
         final_parameter_error=p_error,

@@ -10,6 +10,7 @@ from __future__ import annotations
 import html
 import json
 from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Set as AbstractSet
 from typing import TYPE_CHECKING, Any
 
 from ._figures import png_data_uri
@@ -61,8 +62,8 @@ def table(
     header: Sequence[str],
     rows: Iterable[Sequence[Any]],
     *,
-    numeric: set[int] = frozenset(),
-    raw: set[int] = frozenset(),
+    numeric: AbstractSet[int] = frozenset(),
+    raw: AbstractSet[int] = frozenset(),
 ) -> str:
     """An HTML table; columns in ``numeric`` are formatted as numbers, ``raw`` as HTML."""
     out = ["<table><thead><tr>", *(f"<th>{_e(h)}</th>" for h in header), "</tr></thead><tbody>"]
@@ -237,6 +238,7 @@ def _sensitivity(result: ScenarioResult, figures: Mapping[str, bytes]) -> str:
     if not result.sensitivity:
         return ""
     sens = result.scenario.sensitivity
+    assert sens is not None  # a result with sweep points comes from a scenario with a sweep
     ids = list(sens.claims)
     rows = []
     for p in result.sensitivity:

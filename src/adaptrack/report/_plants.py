@@ -23,7 +23,17 @@ __all__ = ["analyze_bundled", "plants_report", "write_plants_report"]
 
 
 def analyze_bundled(progress: Callable[[str, int, int], None] | None = None) -> list[Analysis]:
-    """Analyse every bundled plant, in name order."""
+    """Analyse every bundled plant, in name order.
+
+    Parameters
+    ----------
+    progress : callable, optional
+        ``progress(plant, index, total)`` before each plant.
+
+    Returns
+    -------
+    list of Analysis
+    """
     names = bundled_names()
     out = []
     for i, name in enumerate(names):
@@ -38,7 +48,18 @@ def _v(b: bool | None) -> str:
 
 
 def plants_report(analyses: list[Analysis]) -> str:
-    """Markdown report of the given analyses."""
+    """Markdown report of the given analyses.
+
+    Parameters
+    ----------
+    analyses : list of Analysis
+        From :func:`analyze_bundled` (or ``adaptrack.analyze``).
+
+    Returns
+    -------
+    str
+        A summary table, then each plant's equations and analysis.
+    """
     lines = [
         "# adaptrack — thesis reproduction, part 1: analysis of the bundled plants",
         "",
@@ -74,7 +95,20 @@ def plants_report(analyses: list[Analysis]) -> str:
 def write_plants_report(
     out_dir: str | Path, progress: Callable[[str, int, int], None] | None = None
 ) -> Path:
-    """Analyse the bundled plants and write ``out_dir/plants.md``; return its path."""
+    """Analyse the bundled plants and write ``out_dir/plants.md`` and ``plants.json``.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        Created when missing.
+    progress : callable, optional
+        Passed to :func:`analyze_bundled`.
+
+    Returns
+    -------
+    pathlib.Path
+        The path of ``plants.md``.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     analyses = analyze_bundled(progress)

@@ -189,6 +189,7 @@ def reproduce(
                 progress(_n, i, total, run)
 
         result = run_scenario(scenario, out_dir=out, progress=report)
+        assert result.out_dir is not None  # run_scenario was given out_dir
         _, pngs = _write_run(result, result.out_dir)
         results.append(result)
         sections.append(scenario_section(result, pngs))

@@ -79,7 +79,9 @@ def _lines(traj: Trajectory, signal: str) -> tuple[str, list[tuple[str, np.ndarr
         field, names_field, stem, axis_label = _GROUPS[signal]
         arr = cols(field)
         labels = _labels(traj, field, names_field, stem)
-        lines = [(label, arr[:, j], {}) for j, label in enumerate(labels)]
+        lines: list[tuple[str, np.ndarray, dict]] = [
+            (label, arr[:, j], {}) for j, label in enumerate(labels)
+        ]
         if signal == "y":
             ref = cols("y_d")
             lines += [
