@@ -34,9 +34,14 @@ _Result = tuple[Verdict, str, dict[str, Any]]
 class RunLike(Protocol):
     """What a check reads from a run (``adaptrack.scenarios.RunResult`` provides it)."""
 
-    label: str
-    status: str
-    reason: str
+    @property
+    def label(self) -> str: ...
+
+    @property
+    def status(self) -> str: ...
+
+    @property
+    def reason(self) -> str: ...
 
     @property
     def ok(self) -> bool: ...

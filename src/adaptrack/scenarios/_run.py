@@ -313,7 +313,7 @@ def _sweep(
             swapped = dict(runs)
             # the claims select runs by label: the sweep run stands in under the base label
             swapped[base.label] = dataclasses.replace(run, spec=base)
-            verdicts = {c.id: evaluate_claim(c, swapped).verdict for c in claims}
+            verdicts = {c.id: str(evaluate_claim(c, swapped).verdict) for c in claims}
             out.append(SensitivityPoint(Gamma=gamma, P0_scale=scale, run=run, verdicts=verdicts))
     return out
 
