@@ -29,6 +29,7 @@ def _hostile(traj):
         x=spoil(traj.x),
         u=spoil(traj.u),
         y=spoil(traj.y),
+        y_d=spoil(traj.y_d),  # a reference singular at t = 0 (1/t, log t) gives inf/NaN
         e=spoil(traj.e),
         phat=spoil(traj.phat) if traj.phat.shape[1] else traj.phat,
         V=None if traj.V is None else spoil(traj.V),
