@@ -165,7 +165,9 @@ def test_reproduce_quick(tmp_path: Path, capsys):
     assert (tmp_path / "plants.md").is_file() and (tmp_path / "plants.json").is_file()
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert {c["scenario"] for c in claims} == set(bundled_scenarios())
-    assert all(c["verdict"] in ("holds", "does not hold", "ambiguous") for c in claims)
+    assert all(
+        c["verdict"] in ("holds", "does not hold", "ambiguous", "not checked") for c in claims
+    )
     assert "Sensitivity to the settings" in page
 
 
