@@ -8,13 +8,51 @@ do not know adaptrack.
 from __future__ import annotations
 
 __all__ = [
+    "MAX_ECHO",
     "AdaptrackError",
     "AnalysisError",
     "ExpressionError",
     "ModelError",
     "ModelFileError",
     "ProblemsError",
+    "one_line",
 ]
+
+#: Longest problem line (in characters) an error message shows; longer ones end in "...".
+MAX_ECHO = 300
+
+
+def one_line(text: object, limit: int = MAX_ECHO) -> str:
+    """``text`` made safe to print on one terminal line.
+
+    Line breaks become spaces, every other control character (ESC, NUL, DEL, ...) is shown
+    escaped (``\\x1b``) so that a file name or value cannot drive the terminal, and text
+    longer than ``limit`` characters is cut and ends in ``...``.
+
+    Parameters
+    ----------
+    text : object
+        What to show; ``str(text)`` is used.
+    limit : int
+        Maximum length of the result.
+
+    Examples
+    --------
+    >>> one_line("bad\\x1b[31m name\\nhere")
+    'bad\\\\x1b[31m name here'
+    >>> one_line("x" * 20, limit=10)
+    'xxxxxxx...'
+    """
+    out = []
+    for ch in str(text):
+        if ch in "\n\r":
+            out.append(" ")
+        elif ch.isprintable() or ch == " ":
+            out.append(ch)
+        else:
+            out.append(ch.encode("unicode_escape").decode("ascii"))
+    clean = "".join(out)
+    return clean if len(clean) <= limit else clean[: max(limit - 3, 0)] + "..."
 
 
 class AdaptrackError(Exception):
@@ -32,8 +70,8 @@ class ProblemsError(AdaptrackError, ValueError):
     def __init__(self, problems: list[str] | str, *, where: str | None = None):
         if isinstance(problems, str):
             problems = [problems]
-        self.problems = [p.replace("\n", " ") for p in problems]
-        prefix = f"{where}: " if where else ""
+        self.problems = [one_line(p) for p in problems]
+        prefix = f"{one_line(where)}: " if where else ""
         if len(self.problems) == 1:
             msg = prefix + self.problems[0]
         else:
@@ -57,8 +95,8 @@ class ExpressionError(AdaptrackError, ValueError):
 
     def __init__(self, message: str, *, field: str | None = None):
         self.field = field
-        self.reason = message
-        super().__init__(f"{field}: {message}" if field else message)
+        self.reason = one_line(message)
+        super().__init__(f"{one_line(field)}: {self.reason}" if field else self.reason)
 
 
 class ModelFileError(ModelError):

@@ -108,7 +108,10 @@ def test_public_constants():
     assert set(FUNCTIONS) == set(ALLOWED.split(", "))
     assert FUNCTIONS["abs"] is sp.Abs and FUNCTIONS["sign"] is sp.sign
     assert FUNCTIONS["atan2"] is sp.atan2 and FUNCTIONS["sqrt"] is sp.sqrt
-    assert RESERVED == frozenset(FUNCTIONS) | {"pi"}
+    # Python keywords are reserved too: a state named lambda or None could never be used
+    import keyword
+
+    assert RESERVED == frozenset(FUNCTIONS) | {"pi"} | frozenset(keyword.kwlist)
     with pytest.raises(TypeError):
         FUNCTIONS["eval"] = eval  # type: ignore[index]
 

@@ -12,26 +12,36 @@ tree, and the tree is converted node by node against a whitelist:
 * calls by plain name, positional arguments only, of the functions in :data:`FUNCTIONS`.
 
 Everything else raises :class:`~adaptrack._errors.ExpressionError`, whose message names the field
-and the construct that was refused.
+and the construct that was refused. A ``#`` is refused (in Python it would start a comment and
+silently drop the rest of the text).
 
 Hostile text must be refused quickly, hence limits: at most 10 000 characters, 5 000 expression
 nodes, nesting depth 100 (measured iteratively before the conversion, which then recurses at
 most that deep; a flat chain ``a + b - c ...`` or ``a * b / c ...`` counts as one level and is
 converted by a loop, so long sums are fine), numeric literals of at most 100 characters, numeric
-exponents of magnitude at most 100. SymPy evaluates numbers eagerly, so more guards keep it from
-huge work: no exact numerator or denominator may need over 2 048 bits (a power checks its base
-times its exponent before it is built), and every numeric subexpression has a double-precision
-complex twin which must stay finite (``exp(exp(100))`` is refused instead of letting SymPy's
-``evalf`` build astronomically large integers). Division by an exact zero and
-``nan``/``zoo``/``oo`` are refused.
+exponents of magnitude at most 100. The node count is estimated from the tokens before
+:func:`ast.parse` runs (whose own recursion would otherwise fail first on a flat sum of a few
+thousand terms), and the SymPy result may have at most 20 000 nodes. SymPy evaluates numbers
+eagerly, so more guards keep it from huge work: no exact numerator or denominator may need over
+2 048 bits (a power checks its base times its exponent before it is built), and every numeric
+subexpression has a double-precision complex twin which must stay finite (``exp(exp(100))`` is
+refused instead of letting SymPy's ``evalf`` build astronomically large integers). Division by
+an exact zero and ``nan``/``zoo``/``oo`` are refused, and so is a constant subexpression that is
+not real (``sqrt(-1)``, ``log(-1)``; compiled code computes in real arithmetic) and a divisor
+that vanishes identically (``x1/(sin(x1)**2 + cos(x1)**2 - 1)``: it is evaluated at three seeded
+random points, where the declared numeric values are known they are used).
 """
 
 from __future__ import annotations
 
 import ast
 import cmath
+import io
+import keyword
 import math
 import operator
+import random
+import tokenize
 import types
 from collections.abc import Callable, Mapping
 from decimal import Decimal
@@ -48,10 +58,11 @@ MAX_DEPTH = 100
 MAX_LITERAL = 100
 MAX_EXPONENT = 100
 MAX_BITS = 2_048
+MAX_RESULT_NODES = 20_000
 
 _SAME_NAME = ("acos", "asin", "atan", "cos", "cosh", "exp", "log", "sin", "sinh", "tan", "tanh")
 #: The callable functions (read-only), by the name used in model files.
-FUNCTIONS: Mapping[str, object] = types.MappingProxyType(
+FUNCTIONS: Mapping[str, Callable[..., sympy.Expr]] = types.MappingProxyType(
     {
         **{name: getattr(sympy, name) for name in _SAME_NAME},
         "abs": sympy.Abs,
@@ -60,8 +71,9 @@ FUNCTIONS: Mapping[str, object] = types.MappingProxyType(
         "sqrt": sympy.sqrt,
     }
 )
-#: Names a model may not declare: they would shadow a function or ``pi``.
-RESERVED = frozenset(FUNCTIONS) | {"pi"}
+#: Names a model may not declare: they would shadow a function or ``pi``, or are Python
+#: keywords (``lambda``, ``None``, ...) that the expression syntax cannot use as names.
+RESERVED = frozenset(FUNCTIONS) | {"pi"} | frozenset(keyword.kwlist)
 
 _ARITY = {"atan2": 2}  # every other function takes exactly one argument
 
@@ -137,7 +149,13 @@ _NOT_COUNTED = (ast.expr_context, ast.operator, ast.unaryop, ast.boolop, ast.cmp
 _NONFINITE = (sympy.nan, sympy.zoo, sympy.oo, -sympy.oo)
 
 
-def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str) -> sympy.Expr:
+def parse_expression(
+    text: str,
+    names: Mapping[str, sympy.Expr],
+    *,
+    field: str,
+    values: Mapping[str, float] | None = None,
+) -> sympy.Expr:
     """Turn the text of a model-file expression into a SymPy expression, safely.
 
     Parameters
@@ -149,6 +167,11 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
         order of the mapping is the order used in error messages.
     field : str
         Where the text comes from, for example ``"dynamics.x2"``; it prefixes error messages.
+    values : Mapping[str, float], optional
+        Numeric values of some declared names (a model's known constants). They are used only
+        for the checks: a constant subexpression must stay finite and real with them
+        (``sqrt(-c)`` with ``c = 1`` is refused), and a divisor must not vanish identically.
+        The result keeps the symbols.
 
     Returns
     -------
@@ -168,6 +191,10 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
     2*sin(x)**2
     >>> parse_expression("1.2*x - 1e-3", {"x": x}, field="dynamics.x")
     6*x/5 - 1/1000
+    >>> parse_expression("sqrt(-1)*x", {"x": x}, field="dynamics.x")
+    Traceback (most recent call last):
+    ...
+    adaptrack._errors.ExpressionError: dynamics.x: non-real constant sqrt(-1): expressions must ...
     """
     if not isinstance(text, str):
         raise ExpressionError(f"expected a string, got {type(text).__name__}", field=field)
@@ -187,10 +214,14 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
         return f"at line {line}, column {column}" if "\n" in text else f"at column {column}"
 
     nested = ExpressionError(f"expression nested too deeply (limit {MAX_DEPTH})", field=field)
-    if "\0" in src:
-        before = src[: src.index("\0")]
-        line, column = before.count("\n") + 1, len(before) - before.rfind("\n")
-        raise ExpressionError(f"invalid syntax: null character {where(line, column)}", field=field)
+    for bad, why in (("\0", "null character"), ("#", "'#' (a comment would drop the rest)")):
+        if bad in src:
+            before = src[: src.index(bad)]
+            line, column = before.count("\n") + 1, len(before) - before.rfind("\n")
+            raise ExpressionError(f"invalid syntax: {why} {where(line, column)}", field=field)
+    size = _token_count(src)
+    if size > MAX_NODES:
+        raise ExpressionError(f"expression too large (over {MAX_NODES} nodes)", field=field)
     try:
         tree = ast.parse(src, mode="eval")
     except SyntaxError as exc:
@@ -201,7 +232,8 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
     except (RecursionError, MemoryError):
         raise nested from None
 
-    stack, count = [(tree.body, 1)], 0
+    stack: list[tuple[ast.AST, int]] = [(tree.body, 1)]
+    count = 0
     while stack:
         node, depth = stack.pop()
         count += 1
@@ -218,7 +250,11 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
             )
             stack.append((child, depth if chained else depth + 1))
 
-    value, _ = _Converter(src, names, field).convert(tree.body)
+    value, _ = _Converter(src, names, field, values or {}).convert(tree.body)
+    result_nodes = _sympy_size(value, MAX_RESULT_NODES)
+    if result_nodes > MAX_RESULT_NODES:
+        message = f"expression too large after parsing (over {MAX_RESULT_NODES} nodes)"
+        raise ExpressionError(message, field=field)
     if value.has(*_NONFINITE):
         raise ExpressionError("expression is not finite", field=field)
     if _bits(value) > MAX_BITS:
@@ -228,6 +264,54 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
 
 
 _FAMILIES = ({ast.Add, ast.Sub}, {ast.Mult, ast.Div})
+_OPERATORS = {"+", "-", "*", "/", "**", "%", "//", "@", "&", "|", "^", "~", "<<", ">>"}
+
+
+def _token_count(src: str) -> int:
+    """Lower bound of the number of syntax-tree nodes: names, numbers and operators.
+
+    Each of them makes exactly one node, so the count is known before :func:`ast.parse`
+    runs. Text that does not tokenize gives the count so far; the parser reports it.
+    """
+    count = 0
+    try:
+        for tok in tokenize.generate_tokens(io.StringIO(src).readline):
+            if tok.type in (tokenize.NAME, tokenize.NUMBER):
+                count += 1
+            elif tok.type == tokenize.OP and tok.string in _OPERATORS:
+                count += 1
+    except (tokenize.TokenError, SyntaxError):
+        pass
+    return count
+
+
+def _sympy_size(expr: sympy.Basic, limit: int) -> int:
+    """Number of nodes of a SymPy tree, counted iteratively up to just past ``limit``."""
+    stack, count = [expr], 0
+    while stack and count <= limit:
+        node = stack.pop()
+        count += 1
+        stack.extend(node.args)
+    return count
+
+
+def _vanishes(expr: sympy.Expr, values: Mapping[sympy.Symbol, float]) -> bool:
+    """True when ``expr`` is zero at three seeded random points (so identically zero).
+
+    Symbols with a known value take it; the others are drawn from [0.3, 1.7]. An expression
+    that cannot be evaluated there is not called zero.
+    """
+    rng = random.Random(20260101)
+    syms = sorted(expr.free_symbols, key=str)
+    for _ in range(3):
+        point = {s: sympy.Float(values.get(s, rng.uniform(0.3, 1.7)), 30) for s in syms}
+        try:
+            val = complex(expr.evalf(30, subs=point))
+        except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+            return False
+        if not abs(val) < 1e-20:
+            return False
+    return True
 
 
 def _same_family(child: ast.AST, op: ast.operator) -> bool:
@@ -246,8 +330,12 @@ def _bits(expr: sympy.Expr) -> int:
 class _Converter:
     """Converts a checked tree; each node gives (SymPy value, complex shadow or None)."""
 
-    def __init__(self, src: str, names: Mapping[str, sympy.Symbol], field: str):
+    def __init__(
+        self, src: str, names: Mapping[str, sympy.Expr], field: str, values: Mapping[str, float]
+    ):
         self.src, self.names, self.field = src, names, field
+        self.values = values
+        self.by_symbol = {names[k]: float(v) for k, v in values.items() if k in names}
         self.ascii = src.isascii()
         self.lines = [line.encode() for line in src.split("\n")]
 
@@ -284,6 +372,17 @@ class _Converter:
         return z
 
     def convert(self, node: ast.expr) -> tuple[sympy.Expr, complex | None]:
+        value, shadow = self.convert_node(node)
+        # compiled code computes in real arithmetic: a non-real constant cannot be run
+        if shadow is not None and shadow.imag and abs(shadow.imag) > 1e-12 * abs(shadow):
+            if value.is_extended_real is not True:
+                raise self.fail(
+                    f"non-real constant {self.snippet(node)}: expressions must be real "
+                    "(compiled code computes in real arithmetic)"
+                )
+        return value, shadow
+
+    def convert_node(self, node: ast.expr) -> tuple[sympy.Expr, complex | None]:
         if isinstance(node, ast.Constant):
             return self.constant(node)
         if isinstance(node, ast.Name):
@@ -327,6 +426,8 @@ class _Converter:
         ident = node.id if self.ascii else self.segment(node)
         if ident in self.names:
             value = self.names[ident]
+            if ident in self.values:  # a declared value (a constant) is checked like a literal
+                return value, complex(self.values[ident])
             try:  # a name declared as a number gets a shadow like a literal
                 return value, None if value.free_symbols else complex(value)
             except (AttributeError, TypeError, OverflowError):
@@ -344,8 +445,8 @@ class _Converter:
         # A left-deep chain a + b - c + ... (or a * b / c ...) is walked iteratively, so a
         # long flat sum costs no recursion (the depth check counts such a chain as one level).
         chain = [node]
-        while _same_family(chain[-1].left, chain[-1].op):
-            chain.append(chain[-1].left)
+        while isinstance(left := chain[-1].left, ast.BinOp) and _same_family(left, chain[-1].op):
+            chain.append(left)
         acc = self.convert(chain[-1].left)
         for level in reversed(chain):
             acc = self.apply(level, acc, self.convert(level.right))
@@ -354,8 +455,10 @@ class _Converter:
     def apply(self, node: ast.BinOp, left_pair, right_pair) -> tuple[sympy.Expr, complex | None]:
         """One arithmetic step of ``node`` on converted operands."""
         (left, ls), (right, rs) = left_pair, right_pair
-        if isinstance(node.op, ast.Div) and right == 0:
+        if isinstance(node.op, ast.Div) and (right == 0 or rs == 0):
             raise self.fail("division by zero")
+        if isinstance(node.op, ast.Div) and rs is None:
+            self.check_divisor(node.right, right)
         op, shadow = _ARITHMETIC[type(node.op)], None
         if ls is not None and rs is not None:
             shadow = self.numeric(node, lambda: op(ls, rs), "division by zero")
@@ -373,10 +476,17 @@ class _Converter:
         shadow = None
         if bs is not None and es is not None:
             shadow = self.numeric(node, lambda: bs**es, "expression is not finite")
+        elif bs is None and es is not None and es.real < 0:
+            self.check_divisor(node.left, base)
         value = self.build(node, sympy.Pow, base, exp)
         if value.has(*_NONFINITE):
             raise self.fail("expression is not finite")
         return value, shadow
+
+    def check_divisor(self, node: ast.expr, divisor: sympy.Expr) -> None:
+        """Refuse a divisor (or base of a negative power) that is identically zero."""
+        if _sympy_size(divisor, MAX_NODES) <= MAX_NODES and _vanishes(divisor, self.by_symbol):
+            raise self.fail(f"division by zero: {self.snippet(node)} is identically zero")
 
     def call(self, node: ast.Call) -> tuple[sympy.Expr, complex | None]:
         if not isinstance(node.func, ast.Name):
@@ -397,7 +507,7 @@ class _Converter:
             return self.power(node, args[0], (sympy.S.Half, 0.5 + 0j))
         shadow = None
         if all(s is not None for _, s in args):
-            shadows = [s for _, s in args]
+            shadows = [s for _, s in args if s is not None]
             if name == "atan2" and any(s.imag for s in shadows):  # SymPy can take minutes on it
                 raise self.fail("function 'atan2' takes real arguments")
             shadow = self.numeric(node, lambda: _SHADOW[name](*shadows), "expression is not finite")

@@ -8,8 +8,9 @@ The format is documented in ``docs/model-files.md``. Expressions are parsed by
 
 from __future__ import annotations
 
+import keyword
+import math
 import re
-import tomllib
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -18,7 +19,7 @@ from typing import Any
 import sympy as sp
 
 from .._errors import ExpressionError, ModelError, ModelFileError
-from .._sources import read_toml_source
+from .._sources import loads_toml, read_toml_source
 from ._expr import RESERVED, parse_expression
 from ._plant import FastSubsystem, Plant
 
@@ -39,6 +40,7 @@ _TOP_KEYS = {
     "operating_point",
     "normal_form",
     "fast",
+    "domain",
 }
 _FAST_KEYS = {"states", "mu", "dynamics"}
 _VALUE_KEYS = {"value", "description"}
@@ -55,9 +57,16 @@ def load_model(source: str | Path) -> Plant:
 
     Parameters
     ----------
-    source
+    source : str or Path
         A path to a ``.toml`` model file, or a bundled name such as ``"ex3_8_1"``
-        (see :func:`bundled_names`).
+        (see :func:`bundled_names`). A bare bundled name means the bundled plant
+        even when a local file of that name exists (a warning says so); write a
+        path such as ``./ex3_8_1`` for the local one.
+
+    Returns
+    -------
+    Plant
+        The validated plant.
 
     Raises
     ------
@@ -88,15 +97,48 @@ def load_model(source: str | Path) -> Plant:
 def parse_model(text: str, *, filename: str = "<string>") -> Plant:
     """Build a :class:`Plant` from the text of a TOML model file.
 
+    Parameters
+    ----------
+    text : str
+        The TOML text (format: ``docs/model-files.md``; a leading UTF-8 byte-order
+        mark is accepted).
+    filename : str
+        Name of the file in error messages.
+
+    Returns
+    -------
+    Plant
+        The validated plant.
+
     Raises
     ------
     ModelFileError
         With one line per problem, each prefixed by ``filename``.
+
+    Examples
+    --------
+    >>> text = '''
+    ... name = "ball"
+    ... states = ["x1", "x2"]
+    ... inputs = ["u"]
+    ... [dynamics]
+    ... x1 = "x2"
+    ... x2 = "1 - u/x1**2"
+    ... [outputs]
+    ... y = "x1"
+    ... [operating_point]
+    ... x1 = 1.0
+    ... [domain]
+    ... x1 = "> 0"
+    ... '''
+    >>> parse_model(text).domain
+    (('x1 > 0', x1),)
+    >>> parse_model(text.replace('"> 0"', '"> 2"'), filename="ball.toml")
+    Traceback (most recent call last):
+    ...
+    adaptrack._errors.ModelFileError: ball.toml: operating point (x1 = 1, x2 = 0) is outside ...
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"not valid TOML: {exc}", model=filename) from None
+    data = loads_toml(text, error=lambda problems: ModelFileError(problems, model=filename))
     problems: list[str] = []
     try:
         plant = _build(data, problems)
@@ -143,12 +185,14 @@ def _build(data: Mapping[str, Any], problems: list[str]) -> Plant | None:
             if n in declared:
                 problems.append(f"name '{n}' is declared twice")
             elif n in RESERVED:
+                what = "a Python keyword" if keyword.iskeyword(n) else "a function or constant"
                 problems.append(
-                    f"name '{n}' is reserved (a function or constant of the expression language)"
+                    f"name '{n}' is reserved ({what} of the expression language); rename it"
                 )
             declared[n] = sp.Symbol(n, real=True)
 
-    dynamics = _expr_table(data, "dynamics", states, declared, problems)
+    values = dict(consts)
+    dynamics = _expr_table(data, "dynamics", states, declared, problems, values=values)
     out_table = data.get("outputs")
     outputs: list[sp.Expr] = []
     out_names: list[str] = []
@@ -160,12 +204,14 @@ def _build(data: Mapping[str, Any], problems: list[str]) -> Plant | None:
                 problems.append(f"outputs.{yname}: not an identifier")
             elif yname in declared:
                 problems.append(f"outputs.{yname}: name already declared")
-            e = _parse(text, declared, f"outputs.{yname}", problems)
+            e = _parse(text, declared, f"outputs.{yname}", problems, values=values)
             if e is not None:
                 outputs.append(e)
                 out_names.append(yname)
 
     op = _operating_point(data, states, problems)
+    known = {k: v for k, v in declared.items() if k in states or k in consts}
+    domain = _domain(data, states, known, values, problems)
     z2 = None
     nf = data.get("normal_form")
     if nf is not None:
@@ -177,16 +223,23 @@ def _build(data: Mapping[str, Any], problems: list[str]) -> Plant | None:
                 problems.append("normal_form.coordinates: must be a list of expressions")
             else:
                 z2 = [
-                    _parse(t, declared, f"normal_form.coordinates[{i}]", problems)
+                    _parse(t, declared, f"normal_form.coordinates[{i}]", problems, values=values)
                     for i, t in enumerate(coords)
                 ]
 
     fast = None
     if fast_data is not None:
-        mu = fast_data.get("mu")
-        if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not mu > 0:
-            problems.append(f"fast.mu: must be a positive number; got {mu!r}")
-        fdyn = _expr_table(fast_data, "dynamics", fast_states, declared, problems, prefix="fast.")
+        mu: Any = fast_data.get("mu")
+        if (
+            isinstance(mu, bool)
+            or not isinstance(mu, (int, float))
+            or not math.isfinite(mu)
+            or not mu > 0
+        ):
+            problems.append(f"fast.mu: must be a positive finite number; got {mu!r}")
+        fdyn = _expr_table(
+            fast_data, "dynamics", fast_states, declared, problems, prefix="fast.", values=values
+        )
         if not problems:
             fast = FastSubsystem(
                 states=tuple(declared[z] for z in fast_states), rhs=tuple(fdyn), mu=float(mu)
@@ -205,6 +258,7 @@ def _build(data: Mapping[str, Any], problems: list[str]) -> Plant | None:
         fast=fast,
         operating_point=op,
         complementary_coordinates=tuple(z2) if z2 is not None else None,
+        domain=domain,
         title=data.get("title", ""),
         description=data.get("description", ""),
     )
@@ -266,6 +320,7 @@ def _expr_table(
     problems: list[str],
     *,
     prefix: str = "",
+    values: Mapping[str, float],
 ) -> list[sp.Expr]:
     table = data.get(key)
     if not isinstance(table, dict):
@@ -282,19 +337,24 @@ def _expr_table(
         if name not in table:
             problems.append(f"{prefix}{key}: missing equation for state '{name}'")
             continue
-        e = _parse(table[name], declared, f"{prefix}{key}.{name}", problems)
+        e = _parse(table[name], declared, f"{prefix}{key}.{name}", problems, values=values)
         if e is not None:
             exprs.append(e)
     return exprs
 
 
 def _parse(
-    text: Any, declared: Mapping[str, sp.Symbol], where: str, problems: list[str]
+    text: Any,
+    declared: Mapping[str, sp.Symbol],
+    where: str,
+    problems: list[str],
+    *,
+    values: Mapping[str, float],
 ) -> sp.Expr | None:
     if isinstance(text, (int, float)) and not isinstance(text, bool):
         text = repr(text)
     try:
-        return parse_expression(text, declared, field=where)
+        return parse_expression(text, declared, field=where, values=values)
     except ExpressionError as exc:
         problems.append(str(exc))
         return None
@@ -315,8 +375,71 @@ def _operating_point(
     point = []
     for s in states:
         v = table.get(s, 0.0)
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            problems.append(f"operating_point.{s}: must be a number; got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            problems.append(f"operating_point.{s}: must be a finite number; got {v!r}")
             v = 0.0
         point.append(float(v))
     return tuple(point)
+
+
+_DOMAIN_OPS = (">", "<")
+
+
+def _domain(
+    data: Mapping[str, Any],
+    states: list[str],
+    names: Mapping[str, sp.Symbol],
+    values: Mapping[str, float],
+    problems: list[str],
+) -> tuple[tuple[str, sp.Expr], ...]:
+    """``[domain]``: per state, one inequality or a list, each ``"> a"``, ``"< b"`` or a full
+    ``"lhs > rhs"`` in states and constants; each becomes ``(label, g)`` with ``g > 0``."""
+    table = data.get("domain")
+    if table is None:
+        return ()
+    if not isinstance(table, dict):
+        problems.append("domain: must be a table of state = inequality (or list of them)")
+        return ()
+    out = []
+    for state, entries in table.items():
+        where = f"domain.{state}"
+        if state not in states:
+            problems.append(f"{where}: not a state (states: {', '.join(states)})")
+            continue
+        items = entries if isinstance(entries, list) else [entries]
+        for i, text in enumerate(items):
+            field = where if len(items) == 1 else f"{where}[{i}]"
+            if not isinstance(text, str):
+                problems.append(f'{field}: must be a string such as "> 0"; got {text!r}')
+                continue
+            entry = _inequality(text, state, names, values, field, problems)
+            if entry is not None:
+                out.append(entry)
+    return tuple(out)
+
+
+def _inequality(
+    text: str,
+    state: str,
+    names: Mapping[str, sp.Symbol],
+    values: Mapping[str, float],
+    field: str,
+    problems: list[str],
+) -> tuple[str, sp.Expr] | None:
+    ops = [i for i, ch in enumerate(text) if ch in "<>"]
+    if len(ops) != 1 or text[ops[0] + 1 : ops[0] + 2] == "=":
+        problems.append(
+            f"{field}: expected one strict inequality with > or < (the domain is open), "
+            f'such as "> 0" or "{state} < 2"; got {text!r}'
+        )
+        return None
+    op = text[ops[0]]
+    left, right = text[: ops[0]].strip(), text[ops[0] + 1 :].strip()
+    left = left or state
+    try:
+        lhs = parse_expression(left, names, field=field, values=values)
+        rhs = parse_expression(right, names, field=field, values=values)
+    except ExpressionError as exc:
+        problems.append(str(exc))
+        return None
+    return f"{left} {op} {right}", (lhs - rhs if op == ">" else rhs - lhs)

@@ -9,8 +9,11 @@ Notation (MATH.md, thesis Assumptions 3.3.1 and 3.7.1)::
 
 A :class:`Plant` is immutable and validated on construction: the right-hand
 side must be affine in u and affine in p (a bilinear term ``p*u`` is allowed,
-``p1*p2``, ``sin(p)``, ``p/(1+p)`` and ``u**2`` are not). Every problem of a
-model is collected and reported in one :class:`~adaptrack.ModelError` that
+``p1*p2``, ``sin(p)``, ``p/(1+p)``, ``abs(p)`` and ``u**2`` are not). Affinity
+is decided by differentiating twice, never by expanding the equations, so a
+short non-affine text such as ``(x1 + u)**100`` is refused quickly. A plant
+may declare its domain, inequalities ``g(x) > 0`` the states must satisfy.
+Every problem of a model is collected and reported in one :class:`~adaptrack.ModelError` that
 names the equation and the offending term.
 """
 
@@ -66,6 +69,25 @@ def _values(
     return tuple(out)
 
 
+def _domain(value: Any, problems: list[str]) -> tuple[tuple[str, sp.Expr], ...]:
+    """The domain as ``((label, g), ...)``; a mapping ``{label: g}`` is accepted too."""
+    items = value.items() if isinstance(value, Mapping) else value
+    out = []
+    try:
+        pairs = [tuple(item) for item in items]
+    except TypeError:
+        problems.append(f"domain must be (label, expression) pairs; got {value!r}")
+        return ()
+    for pair in pairs:
+        if len(pair) != 2 or not isinstance(pair[0], str) or not pair[0]:
+            problems.append(f"domain entries must be (label, expression) pairs; got {pair!r}")
+            continue
+        (g,) = _exprs([pair[1]], f"domain {pair[0]!r}", problems) or (None,)
+        if g is not None:
+            out.append((pair[0], g))
+    return tuple(out)
+
+
 def _exprs(value: Any, what: str, problems: list[str]) -> tuple[sp.Expr, ...]:
     if isinstance(value, sp.MatrixBase):
         value = list(value)
@@ -80,30 +102,70 @@ def _exprs(value: Any, what: str, problems: list[str]) -> tuple[sp.Expr, ...]:
     return tuple(out)
 
 
+#: Largest power of a sum that :func:`_cheap` lets ``sympy.expand`` multiply out.
+_MAX_EXPANDED_POWER = 4
+#: Largest expression (in nodes) :func:`_cheap` lets ``sympy.expand`` work on.
+_MAX_EXPANDED_NODES = 400
+
+
+def _cheap(expr: sp.Expr) -> bool:
+    """True when expanding ``expr`` is cheap: small, and no sum raised beyond a small power.
+
+    ``(x1 + x2 + u + 1)**100`` is 9 nodes but expands to about 177 000 terms.
+    """
+    count = 0
+    for node in sp.preorder_traversal(expr):
+        count += 1
+        if count > _MAX_EXPANDED_NODES:
+            return False
+        if node.is_Pow and node.base.is_Add:
+            e = node.exp
+            if not (e.is_Integer and abs(int(e)) <= _MAX_EXPANDED_POWER):
+                return False
+    return True
+
+
 def _is_zero(expr: sp.Expr) -> bool:
     """Decide ``expr == 0`` without a blanket simplify.
 
-    Structural zero, then a cheap expansion. If neither shows zero, evaluate at
-    three seeded random points: any clearly non-zero value settles it (the
-    common case for non-affine terms); an expression that vanishes at all three
-    is zero with probability one (it is analytic), e.g. sin^2 + cos^2 - 1.
+    Structural zero, then an expansion where it is cheap (:func:`_cheap`). If
+    neither shows zero, evaluate at three seeded random points: any clearly
+    non-zero value settles it (the common case for non-affine terms); an
+    expression that vanishes at all three is zero with probability one (it is
+    analytic), e.g. sin^2 + cos^2 - 1. Without the expansion the test is
+    relative to the size of the top-level terms, so that rounding in a sum of
+    large terms does not count as non-zero.
     """
     if expr == 0:
         return True
-    e = sp.expand(expr)
+    e = sp.expand(expr) if _cheap(expr) else expr
     if e == 0:
         return True
     syms = sorted(e.free_symbols, key=str)
+    terms = sp.Add.make_args(e)
     rng = random.Random(20260101)
     for _ in range(3):
         point = {s: sp.Float(rng.uniform(0.3, 1.7), 30) for s in syms}
         try:
             val = complex(e.evalf(30, subs=point))
-        except (TypeError, ValueError, ZeroDivisionError):
+            scale = (
+                1.0 if e is not expr else max(abs(complex(t.evalf(30, subs=point))) for t in terms)
+            )
+        except (TypeError, ValueError, ZeroDivisionError, OverflowError):
             return False
-        if not abs(val) < 1e-20:
+        if not abs(val) < 1e-20 * max(scale, 1.0):
             return False
     return True
+
+
+def _not_affine(expr: sp.Expr, a: sp.Symbol, b: sp.Symbol) -> bool:
+    """True when ``d2 expr / da db`` is not identically zero.
+
+    A DiracDelta in it (from ``abs`` or ``sign`` of the variable) counts as non-zero
+    although it vanishes at every sample point: the expression has a kink there.
+    """
+    d2 = sp.diff(expr, a, b)
+    return d2.has(sp.DiracDelta) or not _is_zero(d2)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -176,6 +238,11 @@ class Plant:
         Nominal state about which zero dynamics are linearized (default origin).
     complementary_coordinates
         Optional user-given z2 of the normal form (5.2.5).
+    domain
+        Where the model holds: ``(label, g)`` pairs, each meaning ``g(x) > 0`` (for example
+        ``("x1 > 0", x1)``); g depends on states and constants only. Empty (the default)
+        means the whole state space. The operating point must lie inside. A simulation
+        checks x(0) against it and stops a run that leaves it.
     title, description
         Free text for reports.
 
@@ -195,6 +262,12 @@ class Plant:
     Matrix([
     [sin(x2)],
     [      0]])
+    >>> ball = Plant(name="ball", states=(x1, x2), inputs=(u,), rhs=(x2, 1 - u / x1**2),
+    ...              outputs=(x1,), operating_point=(1.0, 0.0), domain=[("x1 > 0", x1)])
+    >>> ball.domain
+    (('x1 > 0', x1),)
+    >>> ball.outside_domain([-0.5, 0.0])
+    ('x1 > 0',)
     """
 
     name: str
@@ -208,6 +281,7 @@ class Plant:
     output_names: tuple[str, ...] = ()
     operating_point: tuple[float, ...] = ()
     complementary_coordinates: tuple[sp.Expr, ...] | None = None
+    domain: tuple[tuple[str, sp.Expr], ...] = ()
     title: str = field(default="", compare=False)
     description: str = field(default="", compare=False)
 
@@ -236,6 +310,7 @@ class Plant:
                 "complementary_coordinates",
                 _exprs(self.complementary_coordinates, "complementary_coordinates", problems),
             )
+        setv(self, "domain", _domain(self.domain, problems))
         if problems:
             raise ModelError(problems, model=self.name or None)
         self._validate(problems)
@@ -287,6 +362,23 @@ class Plant:
                 problems.append(
                     f"output {yname}: may depend only on states and constants; got {_names(extra)}"
                 )
+        for label, g in self.domain:
+            extra = g.free_symbols - allowed_h
+            if extra:
+                problems.append(
+                    f"domain {label!r}: may depend only on states and constants; "
+                    f"got {_names(extra)}"
+                )
+        if not problems and len(self.operating_point) == n:
+            outside = self.outside_domain(self.operating_point)
+            if outside:
+                point = ", ".join(
+                    f"{x} = {v:g}" for x, v in zip(self.states, self.operating_point, strict=True)
+                )
+                problems.append(
+                    f"operating point ({point}) is outside the domain ({', '.join(outside)} "
+                    "fails): give an operating_point inside it"
+                )
         if self.fast is not None:
             allowed_fast = allowed_rhs
             for z, e in zip(self.fast.states, self.fast.rhs, strict=False):
@@ -302,28 +394,51 @@ class Plant:
         for x, e in zip(self.states, self.rhs, strict=True):
             for syms, what in ((u, "input"), (p, "parameter")):
                 bad_pairs = [
-                    (a, b)
-                    for i, a in enumerate(syms)
-                    for b in syms[i:]
-                    if not _is_zero(sp.diff(e, a, b))
+                    (a, b) for i, a in enumerate(syms) for b in syms[i:] if _not_affine(e, a, b)
                 ]
                 if not bad_pairs:
                     continue
                 names = _names({s for pair in bad_pairs for s in pair})
+                expanded = sp.expand(e) if _cheap(e) else e
                 terms = [
                     t
-                    for t in sp.Add.make_args(sp.expand(e))
-                    if any(not _is_zero(sp.diff(t, a, b)) for a, b in bad_pairs)
+                    for t in sp.Add.make_args(expanded)
+                    if any(_not_affine(t, a, b) for a, b in bad_pairs)
                 ]
-                shown = ", ".join(str(t) for t in terms[:3]) or str(e)
+                shown = ", ".join(_short(t) for t in terms[:3]) or _short(e)
                 problems.append(
                     f"equation {x}': not affine in {what}s {names}: offending term {shown}"
                 )
         if self.fast is not None:
             for z, e in zip(self.fast.states, self.fast.rhs, strict=True):
-                bad = [a for a in u if any(not _is_zero(sp.diff(e, a, b)) for b in u)]
+                bad = [a for a in u if any(_not_affine(e, a, b) for b in u)]
                 if bad:
                     problems.append(f"fast equation {z}': not affine in inputs {_names(set(bad))}")
+
+    def outside_domain(self, x: Sequence[float]) -> tuple[str, ...]:
+        """Labels of the :attr:`domain` inequalities that state ``x`` violates.
+
+        Parameters
+        ----------
+        x : Sequence[float]
+            A value of every state, in the order of :attr:`states`.
+
+        Returns
+        -------
+        tuple of str
+            Empty when ``x`` is inside the domain (or there is none). An inequality whose
+            value at ``x`` is not a finite real number counts as violated.
+        """
+        point = {**self.constant_values, **dict(zip(self.states, map(float, x), strict=True))}
+        out = []
+        for label, g in self.domain:
+            try:
+                value = complex(g.evalf(17, subs=point))
+            except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+                value = complex(float("nan"))
+            if not (value.imag == 0 and value.real > 0):
+                out.append(label)
+        return tuple(out)
 
     # ------------------------------------------------------------------- symbols
     @property
@@ -450,7 +565,7 @@ class Plant:
             ("slow", self.rhs, self.states),
         ):
             for s, e in zip(states, rows, strict=True):
-                if any(not _is_zero(sp.diff(e, a, b)) for a in z for b in z):
+                if any(_not_affine(e, a, b) for a in z for b in z):
                     problems.append(
                         f"{label} equation {s}': not affine in fast states "
                         f"{_names(set(z))}; cannot reduce"
@@ -479,6 +594,7 @@ class Plant:
             output_names=self.output_names,
             operating_point=self.operating_point,
             complementary_coordinates=self.complementary_coordinates,
+            domain=self.domain,
             title=(self.title + " (reduced, mu = 0)") if self.title else "",
             description=self.description,
         )
@@ -514,6 +630,8 @@ class Plant:
             ]
         if self.complementary_coordinates is not None:
             parts.append(repr([sp.srepr(e) for e in self.complementary_coordinates]))
+        if self.domain:  # appended only when declared: models without one keep their hash
+            parts.append(repr([(label, sp.srepr(g)) for label, g in self.domain]))
         return hashlib.sha256("\x1f".join(parts).encode()).hexdigest()
 
     def __hash__(self) -> int:
@@ -568,6 +686,11 @@ class Plant:
         if self.fast is not None:
             out.append(f"Fast subsystem with mu = {self.fast.mu:g}.")
         return "\n".join(out) + "\n"
+
+
+def _short(expr: sp.Expr, limit: int = 80) -> str:
+    text = str(expr)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _names(symbols: Iterable[sp.Symbol]) -> str:
