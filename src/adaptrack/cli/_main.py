@@ -8,37 +8,65 @@ Commands
 ``compare SCENARIO``   run every design of a scenario, compare them in ``--out/<name>-compare/``
 ``reproduce``          run every bundled scenario: one HTML report, claims.json, plants.md
 
-Progress (one line per simulated run) goes to stderr, results to stdout.
+Progress (one line per simulated run) goes to stderr, results to stdout; when
+stderr is a terminal a status line also shows the elapsed time of the run in
+progress. Every error is one line on stderr (usage errors too; the usage text is
+shown by ``--help``); warnings are one line each, ``adaptrack: warning: ...``.
+Output folders are written into a temporary folder and moved into place at the
+end, so a failed or interrupted command leaves no half-written results.
 
 Exit codes
 ----------
 0
     success
 2
-    bad input: an invalid model file or name, a bad option (one-line error on
-    stderr; ``--debug`` adds the traceback)
+    bad input: an invalid model file or name, a bad option, a scenario whose
+    every run stopped at t = 0 (one-line error on stderr; ``--debug`` adds the
+    traceback)
 3
     an unexpected internal error (a bug: please report it with ``--debug`` output)
+130
+    interrupted (Ctrl-C); nothing half-written is left
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
+import threading
+import time
 import traceback
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, NoReturn
 
-from .._errors import AdaptrackError
+from .._errors import AdaptrackError, one_line
 from .._version import __version__
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 2, 3
+EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
 _FORMATS = ("text", "markdown", "json", "latex")
+#: Longest error message printed (one line); longer ones end in "...".
+_MAX_MESSAGE = 2000
+
+
+class UsageError(AdaptrackError, ValueError):
+    """A command line that does not parse (unknown option, missing argument, ...)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are exceptions, printed as one line by :func:`main`."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="adaptrack",
         description="Adaptive tracking control of feedback-linearizable nonlinear systems.",
     )
@@ -77,19 +105,47 @@ def _out_options(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return Path(a).resolve() == Path(b).resolve()
+
+
 def _analyze(args: argparse.Namespace) -> int:
     from ..geometry import analyze
     from ..model import load_model
 
+    if args.out and os.path.lexists(args.model) and _same_file(args.out, args.model):
+        raise UsageError(f"--out {args.out} is the model file itself; choose another file")
+    if args.out and Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out} is a folder; give a file name")
     a = analyze(load_model(args.model))
     text = {"text": a.to_text, "markdown": a.to_markdown, "json": a.to_json, "latex": a.to_latex}[
         args.format
     ]()
+    text = text if text.endswith("\n") else text + "\n"
     if args.out:
-        Path(args.out).write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8")
+        out = Path(args.out)
+        # write a sibling and rename it, so the file is never half-written
+        fd, tmp = tempfile.mkstemp(prefix=".adaptrack-partial-", dir=out.parent or ".")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, out)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
     else:
-        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+        sys.stdout.write(text)
     return EXIT_OK
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -104,6 +160,78 @@ def _list(args: argparse.Namespace) -> int:
     for name in bundled_scenarios():
         print(f"{name:22s} {load_scenario(name).title}")
     return EXIT_OK
+
+
+class _Status:
+    """Progress on stderr: one line per finished run, and on a terminal a status line with
+    the elapsed time of the run in progress (refreshed every second by a thread)."""
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+        self.tty = sys.stderr.isatty()
+        self.done, self.total = 0, 0
+        self.start = self.since = time.monotonic()
+        self.lock = threading.Lock()
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._tick, daemon=True)
+
+    def _tick(self) -> None:
+        while not self.stop.wait(1.0):
+            with self.lock:
+                total = f"/{self.total}" if self.total else ""
+                elapsed = time.monotonic() - self.since
+                sys.stderr.write(
+                    f"\r\033[K{self.what}: run {self.done + 1}{total} running, {elapsed:.0f} s "
+                    "(Ctrl-C stops)"
+                )
+                sys.stderr.flush()
+
+    def line(self, text: str, done: int = 0, total: int = 0) -> None:
+        with self.lock:
+            if self.tty:
+                sys.stderr.write("\r\033[K")
+            print(text, file=sys.stderr, flush=True)
+            self.done, self.total, self.since = done, total, time.monotonic()
+
+    def __enter__(self) -> _Status:
+        if self.tty:
+            self.thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop.set()
+        if self.thread.is_alive():
+            self.thread.join()
+            sys.stderr.write("\r\033[K")
+            sys.stderr.flush()
+
+
+@contextmanager
+def _output(out: str) -> Iterator[Path]:
+    """The staging folder of :func:`adaptrack.scenarios._output.staged` for ``--out``."""
+    from ..scenarios._output import staged
+
+    if Path(out).exists() and not Path(out).is_dir():
+        raise UsageError(f"--out {out} exists and is not a folder")
+    with staged(out) as tmp:
+        yield tmp
+
+
+def _final(path: Path, staging: Path, out: str) -> Path:
+    """Where ``path`` (inside the staging folder) lies once moved into ``out``."""
+    return Path(out) / path.relative_to(staging)
+
+
+def _refuse_if_all_failed_at_start(runs: Sequence[Any]) -> None:
+    """A run set where every run stopped at its first time point is an error, with the reason."""
+    stopped = [r for r in runs if not r.ok and r.trajectory.t_stop <= r.trajectory.t[0]]
+    if runs and len(stopped) == len(runs):
+        first = stopped[0]
+        reason = f"{first.metrics.status}: {first.metrics.status_reason}"
+        raise AdaptrackError(
+            f"every run stopped at t = {first.trajectory.t[0]:g} (first: {first.label}: "
+            f"{reason}); check x0 and the model's domain"
+        )
 
 
 def _run_line(prefix: str, i: int, total: int, run) -> str:
@@ -122,12 +250,14 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.quick:
         scenario = scenario.quick_version()
+    with _Status(scenario.name) as status, _output(args.out) as staging:
 
-    def progress(i: int, total: int, run) -> None:
-        print(_run_line(f"{scenario.name} ", i, total, run), file=sys.stderr, flush=True)
+        def progress(i: int, total: int, run) -> None:
+            status.line(_run_line(f"{scenario.name} ", i, total, run), i + 1, total)
 
-    result = run_scenario(scenario, out_dir=args.out, progress=progress)
-    path = write_run_report(result)
+        result = run_scenario(scenario, out_dir=staging, progress=progress)
+        _refuse_if_all_failed_at_start(result.runs)
+        path = _final(write_run_report(result), staging, args.out)
     for c in result.claims:
         print(f"{c.claim.id}: {c.verdict}")
     print(f"wrote {path.parent}")
@@ -138,45 +268,81 @@ def _compare(args: argparse.Namespace) -> int:
     from ..scenarios import compare, load_scenario
 
     scenario = load_scenario(args.scenario)
+    with _Status(scenario.name) as status, _output(args.out) as staging:
 
-    def progress(i: int, total: int, run) -> None:
-        print(_run_line(f"{scenario.name} ", i, total, run), file=sys.stderr, flush=True)
+        def progress(i: int, total: int, run) -> None:
+            status.line(_run_line(f"{scenario.name} ", i, total, run), i + 1, total)
 
-    comp = compare(scenario, out_dir=args.out, quick=args.quick, progress=progress)
+        comp = compare(scenario, out_dir=staging, quick=args.quick, progress=progress)
+        _refuse_if_all_failed_at_start(comp.result.runs)
+        out_dir = _final(comp.out_dir, staging, args.out) if comp.out_dir else None
     for r in comp.rows:
         tail = "undefined" if r["max_abs_e1_tail"] is None else f"{r['max_abs_e1_tail']:.3g}"
         print(f"{r['label']}: {r['status']}, max_abs_e1_tail {tail}")
     for c in comp.result.claims:
         print(f"{c.claim.id}: {c.verdict}")
-    print(f"wrote {comp.out_dir}")
+    print(f"wrote {out_dir}")
     return EXIT_OK
 
 
 def _reproduce(args: argparse.Namespace) -> int:
     from ..report import reproduce
 
-    def analysing(name: str, i: int, total: int) -> None:
-        print(f"[{i + 1}/{total}] analysing {name}", file=sys.stderr, flush=True)
+    with _Status("reproduce") as status, _output(args.out) as staging:
 
-    def progress(scenario: str, i: int, total: int, run) -> None:
-        print(_run_line(f"{scenario} ", i, total, run), file=sys.stderr, flush=True)
+        def analysing(name: str, i: int, total: int) -> None:
+            status.line(f"[{i + 1}/{total}] analysing {name}")
 
-    path = reproduce(args.out, quick=args.quick, progress=progress, analysis_progress=analysing)
-    claims = json.loads((path.parent / "claims.json").read_text(encoding="utf-8"))
+        def progress(scenario: str, i: int, total: int, run) -> None:
+            status.line(_run_line(f"{scenario} ", i, total, run), i + 1, total)
+
+        made = reproduce(staging, quick=args.quick, progress=progress, analysis_progress=analysing)
+        claims = json.loads((made.parent / "claims.json").read_text(encoding="utf-8"))
+        path = _final(made, staging, args.out)
     for c in claims:
         print(f"{c['scenario']}/{c['claim']}: {c['verdict']}")
     print(f"wrote {path}")
     return EXIT_OK
 
 
+def _one_line_warnings(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"adaptrack: warning: {one_line(message, _MAX_MESSAGE)}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``adaptrack`` console script; returns the exit code."""
+    """Entry point of the ``adaptrack`` console script; returns the exit code.
+
+    Parameters
+    ----------
+    argv : Sequence[str], optional
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code (module docstring).
+    """
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warnings
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = _parser()
+    debug = "--debug" in (sys.argv[1:] if argv is None else argv)
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse exits 2 on usage errors, 0 on --help
+    except SystemExit as exc:  # --help and --version exit 0 after printing
         return int(exc.code or 0)
-    handlers = {
+    except UsageError as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"adaptrack: error: {one_line(exc, _MAX_MESSAGE)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("adaptrack: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    handlers: dict[str, Callable[[argparse.Namespace], int]] = {
         "analyze": _analyze,
         "list": _list,
         "run": _run,
@@ -186,22 +352,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     handler = handlers[args.command]
     try:
         return handler(args)
-    except AdaptrackError as exc:
+    except KeyboardInterrupt:
         if args.debug:
             traceback.print_exc()
-        print(f"adaptrack: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as exc:
+        print("adaptrack: interrupted; no half-written output was left", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (AdaptrackError, OSError) as exc:
         if args.debug:
             traceback.print_exc()
-        print(f"adaptrack: error: {exc}", file=sys.stderr)
+        print(f"adaptrack: error: {one_line(exc, _MAX_MESSAGE)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # a bug: say so in one line, traceback with --debug
         if args.debug:
             traceback.print_exc()
+        text = one_line(f"{type(exc).__name__}: {exc}", _MAX_MESSAGE)
         print(
-            f"adaptrack: internal error: {type(exc).__name__}: {exc} "
-            "(rerun with --debug for the traceback)",
+            f"adaptrack: internal error: {text} (rerun with --debug for the traceback)",
             file=sys.stderr,
         )
         return EXIT_INTERNAL

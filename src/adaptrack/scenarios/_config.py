@@ -11,14 +11,13 @@ parsed by the model layer's whitelisting parser with the single name ``t``.
 from __future__ import annotations
 
 import re
-import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from .._errors import AdaptrackError
-from .._sources import read_toml_source
+from .._sources import loads_toml, read_toml_source
 from ..model import Plant, load_model
 from ._claims import ClaimSpec, parse_claim
 from ._designs import DesignSpec, parse_designs
@@ -28,6 +27,8 @@ from ._specs import (
     ReferenceSpec,
     SensitivitySpec,
     SimulationSpec,
+    check_memory,
+    check_references,
     parse_assumption,
     parse_reference,
     parse_sensitivity,
@@ -56,7 +57,7 @@ _TOP_KEYS = (
     "assumption",
     "sensitivity",
 )
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*")  # whole name: checked with fullmatch
 #: ``--quick`` runs stop at this time (or earlier when t_final is shorter) ...
 QUICK_T_FINAL = 1.0
 #: ... on this many output points.
@@ -170,9 +171,11 @@ def load_scenario(source: str | Path) -> Scenario:
 
     Parameters
     ----------
-    source
+    source : str or Path
         A path to a ``.toml`` scenario file, or a bundled name such as
-        ``"ex3_8_1"`` (see :func:`bundled_scenarios`).
+        ``"ex3_8_1"`` (see :func:`bundled_scenarios`). A bare bundled name means
+        the bundled scenario even when a local file of that name exists (a
+        warning says so); write a path such as ``./ex3_8_1`` for the local one.
 
     Returns
     -------
@@ -235,15 +238,12 @@ def parse_scenario(
     ScenarioError
         With every problem found, on one line.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"not valid TOML: {exc}", source=filename) from None
+    data = loads_toml(text, error=lambda problems: ScenarioError(problems, source=filename))
     problems: list[str] = []
     top = Fields(data, "", problems)
     top.allow(_TOP_KEYS)
     name = top.string("name", required=True)
-    if isinstance(name, str) and not _NAME.match(name):
+    if isinstance(name, str) and not _NAME.fullmatch(name):
         top.fail(f"must be a name of letters, digits, '_', '.', '-'; got {name!r}", key="name")
     title = top.string("title", "")
     description = top.string("description", "")
@@ -264,6 +264,8 @@ def parse_scenario(
     sim_fields = top.table("simulation", required=True)
     simulation = parse_simulation(sim_fields, plant, problems) if sim_fields else None
     designs = parse_designs(top.tables("design", required=True), plant, problems)
+    if reference is not None and simulation is not None and plant is not None:
+        check_references(reference, plant, simulation.t_final, problems)
     labels = {d.label for d in designs}
     groups = {d.group: [x.label for x in designs if x.group == d.group] for d in designs}
     adaptive = {d.label for d in designs if d.adaptive}
@@ -278,7 +280,10 @@ def parse_scenario(
         if sens_fields is not None
         else None
     )
-    if problems or simulation is None or reference is None:
+    if simulation is not None and plant is not None and sim_fields is not None:
+        sweep = len(sensitivity.Gamma) * len(sensitivity.P0_scale) if sensitivity else 0
+        check_memory(simulation, plant, len(designs) + sweep, sim_fields)
+    if problems or simulation is None or reference is None or plant is None:
         raise ScenarioError(problems or ["invalid scenario"], source=filename)
     return Scenario(
         name=name,

@@ -12,17 +12,27 @@ report layer)::
 
 JSON files hold plain JSON only: a non-finite number (an infinite Lyapunov
 rise of a diverged run) is written as null.
+
+Nothing is left half-written: :func:`write_results` fills a temporary sibling
+folder and moves it into place at the end, and :func:`staged` does the same for
+a whole command (run folder, figures and report): a failure or Ctrl-C removes
+the temporary folder and leaves any earlier results as they were.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.metadata
 import json
 import math
+import os
 import platform
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -33,7 +43,80 @@ from .._version import __version__
 if TYPE_CHECKING:
     from ._run import ScenarioResult
 
-__all__ = ["clean_json", "dump_json", "git_revision", "manifest", "write_results"]
+__all__ = [
+    "PARTIAL_PREFIX",
+    "clean_json",
+    "dump_json",
+    "git_revision",
+    "manifest",
+    "staged",
+    "write_results",
+]
+
+#: Name prefix of the temporary folders that hold output until it is complete.
+PARTIAL_PREFIX = ".adaptrack-partial-"
+
+
+def _temporary(parent: Path) -> Path:
+    """A new empty folder in ``parent`` with the permissions of a plain ``mkdir``."""
+    tmp = Path(tempfile.mkdtemp(prefix=PARTIAL_PREFIX, dir=parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private (0700); the results are not
+    return tmp
+
+
+def _replace(new: Path, target: Path) -> None:
+    """Move the folder ``new`` to ``target``, replacing what was there."""
+    if target.is_dir() and not target.is_symlink():
+        old = Path(tempfile.mkdtemp(prefix=PARTIAL_PREFIX, dir=target.parent))
+        target.rename(old / "old")
+        new.rename(target)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        if target.exists() or target.is_symlink():
+            target.unlink()
+        new.rename(target)
+
+
+@contextlib.contextmanager
+def staged(out_dir: str | Path) -> Iterator[Path]:
+    """A temporary folder inside ``out_dir`` whose entries replace those of ``out_dir`` at the end.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The output folder (created when missing).
+
+    Yields
+    ------
+    Path
+        The temporary folder to write into (on the same file system, so the move
+        is a rename). When the block ends normally each entry moves into
+        ``out_dir``, replacing an entry of the same name; when it raises
+        (Ctrl-C included) the temporary folder is removed and ``out_dir`` keeps
+        what it had.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> out = pathlib.Path(tempfile.mkdtemp())
+    >>> with staged(out) as tmp:
+    ...     _ = (tmp / "run").mkdir()
+    >>> sorted(p.name for p in out.iterdir())
+    ['run']
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"{out}: exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = _temporary(out)
+    try:
+        yield tmp
+        for entry in sorted(tmp.iterdir()):
+            _replace(entry, out / entry.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def clean_json(value: Any) -> Any:
@@ -159,9 +242,23 @@ def sensitivity_json(result: ScenarioResult) -> dict[str, Any] | None:
 
 
 def write_results(result: ScenarioResult, out_dir: str | Path) -> Path:
-    """Write the run folder ``out_dir/<scenario name>/`` (see the module docstring)."""
-    folder = Path(out_dir) / result.scenario.name
-    folder.mkdir(parents=True, exist_ok=True)
+    """Write the run folder ``out_dir/<scenario name>/`` (see the module docstring).
+
+    The files are written into a temporary sibling folder that replaces the run
+    folder only once every file is complete.
+    """
+    final = Path(out_dir) / result.scenario.name
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _temporary(final.parent)
+    try:
+        _write_folder(result, tmp)
+        _replace(tmp, final)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return final
+
+
+def _write_folder(result: ScenarioResult, folder: Path) -> None:
     dump_json(folder / "config.json", result.scenario.to_dict())
     files = data_files(result)
     for r in [*result.runs, *(p.run for p in result.sensitivity)]:
@@ -174,4 +271,3 @@ def write_results(result: ScenarioResult, out_dir: str | Path) -> Path:
     if sens is not None:
         dump_json(folder / "sensitivity.json", sens)
     dump_json(folder / "manifest.json", manifest(result))
-    return folder

@@ -9,11 +9,11 @@ raised here, so a scenario file reports all its problems at once.
 from __future__ import annotations
 
 import difflib
-import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
 from .._errors import ProblemsError
+from .._sources import finite_float
 
 __all__ = ["MISSING", "Fields", "ScenarioError"]
 
@@ -124,7 +124,7 @@ class Fields:
         integer: bool = False,
         default: Any = None,
     ) -> Any:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not finite_float(v):
             self.fail(f"must be a finite number; got {v!r}", key=key)
             return default
         if integer and int(v) != v:

@@ -3,28 +3,61 @@
 Each part is a frozen dataclass with a ``to_dict`` (for ``config.json``) and a
 ``parse_*`` function that reads it from a :class:`~._schema.Fields` table,
 appending one line per problem.
+
+Limits checked here, before anything runs (``docs/scenarios.md`` lists them):
+``MIN_T_FINAL <= t_final <= MAX_T_FINAL``, ``2 <= n_points <= MAX_N_POINTS``, the
+estimated memory of the runs within :func:`memory_budget`, at most ``MAX_COEFFS``
+polynomial coefficients and ``MAX_COMPONENTS`` sinusoids, and an ``expression``
+reference whose derivatives (as many as the plant has states) are smooth (no
+DiracDelta, as from ``abs`` or ``sign``), not too large, and finite and real on a
+grid of the run's span.
 """
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass
 from typing import Any
 
+import sympy as sp
+
+from .._errors import AdaptrackError
 from ..model import Plant
 from ..model._expr import parse_expression
 from ._designs import DesignSpec
 from ._schema import MISSING, Fields
 
 __all__ = [
+    "MAX_COEFFS",
+    "MAX_COMPONENTS",
+    "MAX_N_POINTS",
+    "MAX_T_FINAL",
+    "MIN_T_FINAL",
     "AssumptionSpec",
     "ReferenceSpec",
     "SensitivitySpec",
     "SimulationSpec",
+    "check_memory",
+    "check_references",
+    "memory_budget",
     "parse_assumption",
     "parse_reference",
     "parse_sensitivity",
     "parse_simulation",
 ]
+
+#: Shortest and longest simulated span (s): below it the grid spacing underflows.
+MIN_T_FINAL, MAX_T_FINAL = 1e-9, 1e12
+#: Largest output grid of one run.
+MAX_N_POINTS = 10_000_000
+#: Most coefficients of a ``polynomial`` reference (degree 49) and sinusoids of a sum.
+MAX_COEFFS, MAX_COMPONENTS = 50, 100
+#: Default memory budget of a scenario's runs, in MiB (``ADAPTRACK_MEMORY_BUDGET_MB`` overrides).
+DEFAULT_MEMORY_BUDGET_MB = 2048
+#: Largest derivative of an ``expression`` reference, in SymPy nodes.
+_MAX_DERIVATIVE_NODES = 50_000
+_SPAN_SAMPLES = 11
 
 # kind -> (required fields, optional fields)
 _REFERENCE_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -96,6 +129,12 @@ def _parse_one_reference(f: Fields) -> ReferenceSpec | None:
                 out[key] = text
         elif key == "coeffs":
             out[key] = f.numbers(key)
+            if isinstance(out[key], list) and len(out[key]) > MAX_COEFFS:
+                f.fail(
+                    f"at most {MAX_COEFFS} coefficients (degree {MAX_COEFFS - 1}); "
+                    f"got {len(out[key])}",
+                    key=key,
+                )
         elif key == "components":
             comps = f.raw(key)
             ok = (
@@ -104,11 +143,17 @@ def _parse_one_reference(f: Fields) -> ReferenceSpec | None:
                 and all(
                     isinstance(c, list)
                     and len(c) in (2, 3)
-                    and all(isinstance(v, int | float) and not isinstance(v, bool) for v in c)
+                    and all(
+                        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                        for v in c
+                    )
                     for c in comps
                 )
             )
-            if not ok:
+            if ok and len(comps) > MAX_COMPONENTS:
+                f.fail(f"at most {MAX_COMPONENTS} components; got {len(comps)}", key=key)
+                ok = False
+            elif not ok:
                 f.fail(
                     "must be a list of [amplitude, frequency] or [amplitude, frequency, "
                     f"phase] lists; got {comps!r}",
@@ -123,6 +168,60 @@ def _parse_one_reference(f: Fields) -> ReferenceSpec | None:
         f.fail(f"quintic needs t0 < t1; got t0 = {out['t0']}, t1 = {out['t1']}", key="t1")
         return None
     return ReferenceSpec(kind=kind, fields=out)
+
+
+def check_references(
+    specs: list[ReferenceSpec], plant: Plant, t_final: float, problems: list[str]
+) -> None:
+    """Refuse an ``expression`` reference a run could not use, naming its field.
+
+    Its derivatives up to the number of plant states (the most a design needs)
+    must hold no DiracDelta (a kink, from ``abs`` or ``sign``), stay within
+    ``_MAX_DERIVATIVE_NODES`` nodes, and be finite and real at ``_SPAN_SAMPLES``
+    points of ``[0, t_final]`` (``1/t``, ``sqrt(t)`` and ``log(t)`` fail at t = 0).
+    """
+    from ..synthesis._reference import TIME
+
+    order = plant.n_states
+    for i, spec in enumerate(specs):
+        if spec.kind != "expression":
+            continue
+        field = "reference.expression" if len(specs) == 1 else f"reference[{i}].expression"
+        try:
+            expr = spec.build().expressions[0]
+        except (AdaptrackError, ValueError) as exc:
+            problems.append(f"{field}: {exc}")
+            continue
+        problem = _reference_problem(expr, TIME, order, t_final)
+        if problem:
+            problems.append(f"{field}: {problem}")
+
+
+def _reference_problem(expr: sp.Expr, t: sp.Symbol, order: int, t_final: float) -> str | None:
+    times = [t_final * k / (_SPAN_SAMPLES - 1) for k in range(_SPAN_SAMPLES)]
+    d = expr
+    for k in range(order + 1):
+        if k:
+            d = sp.diff(d, t)
+        what = "y_d" if k == 0 else f"derivative {k} of y_d"
+        if d.has(sp.DiracDelta):
+            return (
+                f"not smooth: {what} holds a DiracDelta (abs and sign have kinks); "
+                f"a design needs {order} derivatives"
+            )
+        if sum(1 for _ in sp.preorder_traversal(d)) > _MAX_DERIVATIVE_NODES:
+            return f"too complex: {what} has over {_MAX_DERIVATIVE_NODES} nodes"
+        for tk in times:
+            try:
+                value = complex(d.evalf(17, subs={t: sp.Float(tk, 17)}))
+            except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+                value = complex(math.nan)
+            if not (math.isfinite(value.real) and value.imag == 0):
+                return (
+                    f"{what} is not a finite real number at t = {tk:g} (the run spans "
+                    f"[0, {t_final:g}]); choose a reference defined there"
+                )
+    return None
 
 
 def parse_reference(raw: Any, n_outputs: int, problems: list[str]) -> list[ReferenceSpec] | None:
@@ -141,7 +240,8 @@ def parse_reference(raw: Any, n_outputs: int, problems: list[str]) -> list[Refer
         )
         return None
     specs = [_parse_one_reference(f) for f in fields]
-    return None if any(s is None for s in specs) else specs
+    good = [s for s in specs if s is not None]
+    return good if len(good) == len(specs) else None
 
 
 # ----------------------------------------------------------------- simulation
@@ -205,6 +305,9 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
     f.allow(keys)
     n0 = len(problems)
     kw: dict[str, Any] = {"t_final": f.number("t_final", required=True, positive=True)}
+    t_final = kw["t_final"]
+    if isinstance(t_final, float) and not MIN_T_FINAL <= t_final <= MAX_T_FINAL:
+        f.fail(f"must be in [{MIN_T_FINAL:g}, {MAX_T_FINAL:g}] s; got {t_final!r}", key="t_final")
     for key, how in (
         ("n_points", "int"),
         ("rtol", "pos"),
@@ -220,24 +323,30 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         )
         if v is not MISSING:
             kw[key] = v
-    if kw.get("n_points", 2) < 2:
-        f.fail(f"must be at least 2; got {kw['n_points']}", key="n_points")
+    n_points = kw.get("n_points", 2)
+    if isinstance(n_points, int) and not 2 <= n_points <= MAX_N_POINTS:
+        f.fail(f"must be in [2, {MAX_N_POINTS}]; got {n_points}", key="n_points")
     for key in ("u_min", "u_max"):
         v = f.numbers(key)
         if v is not MISSING:
             kw[key] = v[0] if len(v) == 1 else v
-    n = plant.n_states if plant is not None else None
     x0 = f.numbers("x0")
     if x0 is not MISSING and x0 is not None:
-        if n is not None and len(x0) != n:
+        if plant is not None and len(x0) != plant.n_states:
             f.fail(
-                f"must have {n} entries (one per state: "
+                f"must have {plant.n_states} entries (one per state: "
                 f"{', '.join(map(str, plant.states))}); got {len(x0)}",
                 key="x0",
             )
+        elif plant is not None and plant.outside_domain(x0):
+            f.fail(
+                f"{x0} is outside the model's domain ({', '.join(plant.outside_domain(x0))} "
+                "fails); choose x0 inside it",
+                key="x0",
+            )
         kw["x0"] = tuple(x0)
-    elif n is not None:
-        kw["x0"] = (0.0,) * n
+    elif plant is not None:
+        kw["x0"] = tuple(plant.operating_point)  # the one default: the model's operating point
     backend = f.string("backend")
     if backend is not MISSING:
         if backend not in ("numba", "numpy"):
@@ -251,6 +360,38 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
     if len(problems) > n0 or kw["t_final"] is MISSING:
         return None
     return SimulationSpec(**kw)
+
+
+def memory_budget() -> int:
+    """Bytes the runs of one scenario may hold: ``ADAPTRACK_MEMORY_BUDGET_MB`` MiB when set
+    to a positive number, else ``DEFAULT_MEMORY_BUDGET_MB``."""
+    try:
+        mb = float(os.environ.get("ADAPTRACK_MEMORY_BUDGET_MB", DEFAULT_MEMORY_BUDGET_MB))
+    except ValueError:
+        mb = DEFAULT_MEMORY_BUDGET_MB
+    if not (math.isfinite(mb) and mb > 0):
+        mb = DEFAULT_MEMORY_BUDGET_MB
+    return int(mb * 2**20)
+
+
+def check_memory(sim: SimulationSpec, plant: Plant, n_runs: int, f: Fields) -> None:
+    """Refuse a run set whose output grids would not fit :func:`memory_budget`.
+
+    Estimate: every run keeps ``n_points`` rows of t, x, controller states (about
+    n + q), u, y, y_d, the reference vector (n + 1 per output), e, phat, V and the
+    guard, as doubles, and about three working copies exist while it is saved.
+    """
+    n, q, m, ny = plant.n_states, plant.n_parameters, plant.n_inputs, plant.n_outputs
+    columns = 4 + 3 * n + 2 * q + m + ny * (n + 3)
+    need = 3 * 8 * columns * sim.n_points * max(n_runs, 1)
+    budget = memory_budget()
+    if need > budget:
+        f.fail(
+            f"{n_runs} run(s) of {sim.n_points} points need about {need / 2**30:.3g} GiB, over "
+            f"the budget of {budget / 2**30:.3g} GiB: lower n_points or raise "
+            "ADAPTRACK_MEMORY_BUDGET_MB",
+            key="n_points",
+        )
 
 
 # ---------------------------------------------------------------- assumptions
