@@ -185,10 +185,12 @@ def _build(data: Mapping[str, Any], problems: list[str]) -> Plant | None:
             if n in declared:
                 problems.append(f"name '{n}' is declared twice")
             elif n in RESERVED:
-                what = "a Python keyword" if keyword.iskeyword(n) else "a function or constant"
-                problems.append(
-                    f"name '{n}' is reserved ({what} of the expression language); rename it"
+                what = (
+                    "a Python keyword"
+                    if keyword.iskeyword(n)
+                    else "a function or constant of the expression language"
                 )
+                problems.append(f"name '{n}' is reserved ({what}); rename it")
             declared[n] = sp.Symbol(n, real=True)
 
     values = dict(consts)
