@@ -52,7 +52,7 @@ HUGE = "1" + "0" * 309  # beyond the largest double (about 1.8e308)
         (GOOD.replace("c = 2.0", f"c = -{HUGE}"), "constants.c: integer with 310 digits"),
         (GOOD + f"[operating_point]\nx1 = {HUGE}\n", "operating_point.x1: integer with 310"),
         (GOOD.replace("p = 1.0", "p = 1" + "0" * 5000), "line 6: integer literal with over 4300"),
-        (GOOD + "deep = " + "[" * 500 + "]" * 500, f"nested too deeply: 500 levels"),
+        (GOOD + "deep = " + "[" * 500 + "]" * 500, "nested too deeply: 500 levels"),
         (GOOD + "deep = " + "{a=" * 500 + "1" + "}" * 500, "nested too deeply: 500 levels"),
     ],
     ids=["int-parameter", "int-constant", "int-operating-point", "4300-digits", "arrays", "tables"],
@@ -220,7 +220,7 @@ def test_domain_from_python_and_the_content_hash():
     # an empty domain leaves the hash as it was before domains existed: the same
     # fields, joined as before (a declared domain is appended only when non-empty)
     assert Plant(**common, domain=()).content_hash == without.content_hash
-    with pytest.raises(ModelError, match="operating point .* is outside the domain"):
+    with pytest.raises(ModelError, match=r"operating point .* is outside the domain"):
         Plant(**common, domain=(("x1 > 2", x1 - 2),))
     with pytest.raises(ModelError, match="may depend only on states and constants; got p"):
         Plant(**common, domain=(("p > 0", p),))
