@@ -39,8 +39,14 @@ def _kind_of(path: Path) -> str | None:
     except OSError as exc:
         if exc.errno == errno.ELOOP:
             return "a symbolic link loop"
-        if path.is_symlink():
-            return f"a broken symbolic link (to {os.readlink(path)!r})"
+        if exc.errno == errno.ENAMETOOLONG:
+            return "file name too long"
+        try:
+            target = os.readlink(path)
+        except OSError:
+            target = None
+        if target is not None:
+            return f"a broken symbolic link (to {target!r})"
         if exc.errno == errno.ENOENT:
             return "no such file"
         return f"not accessible ({exc.strerror})"

@@ -267,11 +267,15 @@ def test_paths_that_are_not_regular_files(tmp_path, monkeypatch):
         "/dev/null": "/dev/null: a character device, not a regular file",
         "": "empty path: give a model file or bundled plant",
         "none.toml": "none.toml: no such file",
+        "n" * 5000 + ".toml": "n" * 297 + "...",  # a problem line is cut at 300
     }
     for source, expected in cases.items():
         with pytest.raises(ModelFileError) as err:
             load_model(source)
         assert str(err.value) == expected
+    with pytest.raises(ModelFileError) as err:
+        load_model("n" * 5000)  # a bare name too long for the file system
+    assert str(err.value).endswith("...") and len(str(err.value)) <= 300
 
 
 def test_bundled_name_wins_over_a_local_folder_with_a_warning(tmp_path, monkeypatch):
