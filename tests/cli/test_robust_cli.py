@@ -191,3 +191,34 @@ def test_a_successful_run_replaces_the_folder_whole(tmp_path: Path, monkeypatch,
     umask = os.umask(0)
     os.umask(umask)
     assert mode == 0o777 & ~umask
+
+
+def test_progress_status_line_on_a_terminal(monkeypatch):
+    import io
+    import time
+
+    from adaptrack.cli import _main
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    term = Terminal()
+    monkeypatch.setattr(_main.sys, "stderr", term)
+    with _main._Status("demo") as status:
+        status.line("[demo 1/3] a: OK", 1, 3)
+        deadline = time.monotonic() + 30  # the status thread refreshes once a second
+        while "run 2/3 running" not in term.getvalue() and time.monotonic() < deadline:
+            time.sleep(0.05)
+    text = term.getvalue()
+    assert "[demo 1/3] a: OK\n" in text
+    assert "demo: run 2/3 running, " in text and "(Ctrl-C stops)" in text
+    assert text.endswith("\r\033[K")  # the status line is cleared at the end
+
+
+def test_no_status_line_when_not_a_terminal(capsys):
+    from adaptrack.cli import _main
+
+    with _main._Status("demo") as status:
+        status.line("[demo 1/1] a: OK", 1, 1)
+    assert capsys.readouterr().err == "[demo 1/1] a: OK\n"

@@ -47,7 +47,18 @@ _VALUE_KEYS = {"value", "description"}
 
 
 def bundled_names() -> list[str]:
-    """Names of the plants shipped with adaptrack (loadable by :func:`load_model`)."""
+    """Names of the plants shipped with adaptrack (loadable by :func:`load_model`).
+
+    Returns
+    -------
+    list of str
+        The names, sorted.
+
+    Examples
+    --------
+    >>> bundled_names()[:3]
+    ['ex3_2_1', 'ex3_8_1', 'ex4_3_1']
+    """
     root = resources.files(__package__).joinpath("plants")
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
 

@@ -20,6 +20,7 @@ names the equation and the offending term.
 from __future__ import annotations
 
 import hashlib
+import math
 import random
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -180,7 +181,24 @@ class FastSubsystem:
         F2, one expression per fast state (the right-hand side *times* mu).
     mu
         Value of the small parameter mu > 0 used when the full-order model is
-        simulated.
+        simulated (finite).
+
+    Raises
+    ------
+    ModelError
+        If the sizes differ, a state is not a symbol or mu is not a positive
+        finite number.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> z, u = sp.symbols("z u", real=True)
+    >>> FastSubsystem(states=(z,), rhs=(-z + u,), mu=0.01).mu
+    0.01
+    >>> FastSubsystem(states=(z,), rhs=(-z + u,), mu=float("inf"))
+    Traceback (most recent call last):
+    ...
+    adaptrack._errors.ModelError: mu must be finite; got inf
     """
 
     states: tuple[sp.Symbol, ...]
@@ -202,6 +220,8 @@ class FastSubsystem:
             mu = 0.0
         if not mu > 0:
             problems.append(f"mu must be positive; got {self.mu!r}")
+        elif not math.isfinite(mu):
+            problems.append(f"mu must be finite; got {self.mu!r}")
         object.__setattr__(self, "mu", mu)
         if problems:
             raise ModelError(problems)
