@@ -296,3 +296,43 @@ def test_bom_in_a_file(tmp_path):
     path = tmp_path / "m.toml"
     path.write_bytes(b"\xef\xbb\xbf" + GOOD.encode())
     assert load_model(path) == parse_model(GOOD)
+
+
+# ------------------------------------------------------------------ slow paths
+def test_deep_chain_rule_is_decided_without_a_symbolic_second_derivative():
+    # d2/dp2 of sin(sin(...(x1 + p))) is non-zero (95 levels; SymPy takes minutes to build
+    # it), so the equation is refused; with p multiplying u instead it is affine
+    nested = "sin(" * 95 + "x1 + p" + ")" * 95
+    msg = refused(with_x2(nested + " + u"))
+    assert msg.startswith("equation x2': not affine in parameters p: offending term sin(sin(")
+    plant = parse_model(with_x2("sin(" * 95 + "x1" + ")" * 95 + " + p*u"))
+    assert plant.psi0()[1, 0] == 1
+
+
+def test_a_long_sum_is_built_in_one_step_and_equals_the_sum_term_by_term():
+    import functools
+    import operator
+
+    from adaptrack.model._expr import parse_expression
+
+    x, p = sp.symbols("x p", real=True)
+    terms = [sp.sin(k * x) * (p + x) ** 2 for k in range(1, 301)]
+    text = " + ".join(f"sin({k}*x)*(p + x)**2" for k in range(1, 301)) + " - x"
+    expected = functools.reduce(operator.add, terms) - x  # the old, one-by-one order
+    assert parse_expression(text, {"x": x, "p": p}, field="f") == expected
+
+
+def test_second_differences_of_affine_and_non_affine_functions():
+    from adaptrack.model._plant import _second_difference_vanishes
+
+    x, u, p, q = sp.symbols("x u p q", real=True)
+    # affine in u and in p, bilinear p*u: every second difference in (u, u), (p, p) is zero
+    f = sp.exp(x) * u + p * u + sp.sin(x) * p + x**7
+    assert _second_difference_vanishes(f, u, u) is True
+    assert _second_difference_vanishes(f, p, p) is True
+    assert _second_difference_vanishes(f, p, u) is False  # d2/dp du = 1
+    assert _second_difference_vanishes(p * q, p, q) is False
+    assert _second_difference_vanishes(1e-30 * p**2, p, p) is False  # tiny is not zero
+    # cannot be evaluated (a function the evaluator does not know): undecided
+    g = sp.Function("g")
+    assert _second_difference_vanishes(g(p), p, p) is None

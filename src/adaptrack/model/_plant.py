@@ -27,9 +27,11 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
+import mpmath
 import sympy as sp
 
 from .._errors import ModelError
+from ._expr import evaluate, noise, vanishes_at
 
 __all__ = ["FastSubsystem", "Plant"]
 
@@ -105,6 +107,8 @@ def _exprs(value: Any, what: str, problems: list[str]) -> tuple[sp.Expr, ...]:
 
 #: Largest power of a sum that :func:`_cheap` lets ``sympy.expand`` multiply out.
 _MAX_EXPANDED_POWER = 4
+#: Terms of an equation searched for the offending ones a message shows.
+_MAX_TERMS_SEARCHED = 200
 #: Largest expression (in nodes) :func:`_cheap` lets ``sympy.expand`` work on.
 _MAX_EXPANDED_NODES = 400
 
@@ -133,9 +137,10 @@ def _is_zero(expr: sp.Expr) -> bool:
     neither shows zero, evaluate at three seeded random points: any clearly
     non-zero value settles it (the common case for non-affine terms); an
     expression that vanishes at all three is zero with probability one (it is
-    analytic), e.g. sin^2 + cos^2 - 1. Without the expansion the test is
-    relative to the size of the top-level terms, so that rounding in a sum of
-    large terms does not count as non-zero.
+    analytic), e.g. sin^2 + cos^2 - 1. The evaluation
+    (:func:`~._expr.vanishes_at`) takes each distinct subexpression once and
+    is bounded, so a deep chain-rule derivative costs little; a point where it
+    cannot evaluate counts as non-zero.
     """
     if expr == 0:
         return True
@@ -143,18 +148,10 @@ def _is_zero(expr: sp.Expr) -> bool:
     if e == 0:
         return True
     syms = sorted(e.free_symbols, key=str)
-    terms = sp.Add.make_args(e)
     rng = random.Random(20260101)
     for _ in range(3):
-        point = {s: sp.Float(rng.uniform(0.3, 1.7), 30) for s in syms}
-        try:
-            val = complex(e.evalf(30, subs=point))
-            scale = (
-                1.0 if e is not expr else max(abs(complex(t.evalf(30, subs=point))) for t in terms)
-            )
-        except (TypeError, ValueError, ZeroDivisionError, OverflowError):
-            return False
-        if not abs(val) < 1e-20 * max(scale, 1.0):
+        point = {s: rng.uniform(0.3, 1.7) for s in syms}
+        if vanishes_at(e, point) is not True:
             return False
     return True
 
@@ -162,11 +159,68 @@ def _is_zero(expr: sp.Expr) -> bool:
 def _not_affine(expr: sp.Expr, a: sp.Symbol, b: sp.Symbol) -> bool:
     """True when ``d2 expr / da db`` is not identically zero.
 
-    A DiracDelta in it (from ``abs`` or ``sign`` of the variable) counts as non-zero
-    although it vanishes at every sample point: the expression has a kink there.
+    A kink in ``a`` or ``b`` (``abs`` or ``sign`` of an argument that depends
+    on it) counts as non-affine although the second derivative vanishes away
+    from it. Otherwise the second difference is tested at three seeded random
+    points (:func:`_second_difference_vanishes`: no symbolic second derivative,
+    which SymPy builds slowly for a deep chain rule); where it cannot be
+    evaluated, the symbolic second derivative decides.
     """
-    d2 = sp.diff(expr, a, b)
-    return d2.has(sp.DiracDelta) or not _is_zero(d2)
+    if a == b and _kinked(expr, a):  # (a, b) pairs are tested with (a, a) and (b, b) too
+        return True
+    zero = _second_difference_vanishes(expr, a, b)
+    if zero is None:
+        d2 = sp.diff(expr, a, b)
+        return d2.has(sp.DiracDelta) or not _is_zero(d2)
+    return not zero
+
+
+def _kinked(expr: sp.Expr, s: sp.Symbol) -> bool:
+    return any(
+        isinstance(node, (sp.Abs, sp.sign)) and s in node.free_symbols
+        for node in sp.preorder_traversal(expr)
+    )
+
+
+def _second_difference_vanishes(expr: sp.Expr, a: sp.Symbol, b: sp.Symbol) -> bool | None:
+    """Whether the second difference of ``expr`` in ``(a, b)`` is zero at three random points.
+
+    ``f(a+h, b+k) - f(a+h, b) - f(a, b+k) + f(a, b)`` (``f(a+h) - 2 f(a) + f(a-h)`` when
+    ``a is b``) is zero for every step exactly when ``f`` is affine in each of them (for
+    the analytic functions of the expression language), and for random steps a
+    non-zero second derivative gives a non-zero difference with probability one. The
+    points and steps are multiples of 1/1024, so every shifted point is exact and an
+    affine ``f`` gives only rounding noise (:func:`~._expr.vanishes_at`'s two-precision
+    test). None when ``f`` cannot be evaluated at a point.
+    """
+    rng = random.Random(20260101)
+    syms = sorted(expr.free_symbols | {a, b}, key=str)
+    for _ in range(3):
+        base = {s: rng.randint(307, 1741) / 1024 for s in syms}
+        h, k = rng.randint(205, 614) / 1024, rng.randint(205, 614) / 1024
+        if a == b:
+            shifts = [((a, -h),), (), ((a, h),)]
+            weights = [1, -2, 1]
+        else:
+            shifts = [((a, h), (b, k)), ((a, h),), ((b, k),), ()]
+            weights = [1, -1, -1, 1]
+        sums = []
+        for dps in (30, 50):
+            total = mpmath.mpc(0)
+            for shift, w in zip(shifts, weights, strict=True):
+                point = dict(base)
+                for s, d in shift:
+                    point[s] = base[s] + d
+                value = evaluate(expr, point, dps)
+                if value is None:
+                    return None
+                with mpmath.workdps(dps):
+                    total += w * value
+            sums.append(total)
+        coarse, fine = sums
+        if not noise(coarse, fine):
+            return False
+    return True
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -420,11 +474,12 @@ class Plant:
                     continue
                 names = _names({s for pair in bad_pairs for s in pair})
                 expanded = sp.expand(e) if _cheap(e) else e
-                terms = [
-                    t
-                    for t in sp.Add.make_args(expanded)
-                    if any(_not_affine(t, a, b) for a, b in bad_pairs)
-                ]
+                terms = []  # the first three offending terms are shown
+                for t in sp.Add.make_args(expanded)[:_MAX_TERMS_SEARCHED]:
+                    if any(_not_affine(t, a, b) for a, b in bad_pairs):
+                        terms.append(t)
+                        if len(terms) == 3:
+                            break
                 shown = ", ".join(_short(t) for t in terms[:3]) or _short(e)
                 problems.append(
                     f"equation {x}': not affine in {what}s {names}: offending term {shown}"
