@@ -12,35 +12,47 @@ tree, and the tree is converted node by node against a whitelist:
 * calls by plain name, positional arguments only, of the functions in :data:`FUNCTIONS`.
 
 Everything else raises :class:`~adaptrack._errors.ExpressionError`, whose message names the field
-and the construct that was refused.
+and the construct that was refused. A ``#`` is refused (in Python it would start a comment and
+silently drop the rest of the text).
 
 Hostile text must be refused quickly, hence limits: at most 10 000 characters, 5 000 expression
 nodes, nesting depth 100 (measured iteratively before the conversion, which then recurses at
 most that deep; a flat chain ``a + b - c ...`` or ``a * b / c ...`` counts as one level and is
 converted by a loop, so long sums are fine), numeric literals of at most 100 characters, numeric
-exponents of magnitude at most 100. SymPy evaluates numbers eagerly, so more guards keep it from
-huge work: no exact numerator or denominator may need over 2 048 bits (a power checks its base
-times its exponent before it is built), and every numeric subexpression has a double-precision
-complex twin which must stay finite (``exp(exp(100))`` is refused instead of letting SymPy's
-``evalf`` build astronomically large integers). Division by an exact zero and
-``nan``/``zoo``/``oo`` are refused.
+exponents of magnitude at most 100. The node count is estimated from the tokens before
+:func:`ast.parse` runs (whose own recursion would otherwise fail first on a flat sum of a few
+thousand terms), and the SymPy result may have at most 20 000 nodes. SymPy evaluates numbers
+eagerly, so more guards keep it from huge work: no exact numerator or denominator may need over
+2 048 bits (a power checks its base times its exponent before it is built), and every numeric
+subexpression has a double-precision complex twin which must stay finite (``exp(exp(100))`` is
+refused instead of letting SymPy's ``evalf`` build astronomically large integers). Division by
+an exact zero and ``nan``/``zoo``/``oo`` are refused, and so is a constant subexpression that is
+not real (``sqrt(-1)``, ``log(-1)``; compiled code computes in real arithmetic) and a divisor
+that vanishes identically (``x1/(sin(x1)**2 + cos(x1)**2 - 1)``: it is evaluated at three seeded
+random points, where the declared numeric values are known they are used).
 """
 
 from __future__ import annotations
 
 import ast
 import cmath
+import functools
+import io
+import keyword
 import math
 import operator
+import random
+import tokenize
 import types
 from collections.abc import Callable, Mapping
 from decimal import Decimal
 
+import mpmath
 import sympy
 
 from .._errors import ExpressionError
 
-__all__ = ["FUNCTIONS", "RESERVED", "parse_expression"]
+__all__ = ["FUNCTIONS", "RESERVED", "evaluate", "noise", "parse_expression", "vanishes_at"]
 
 MAX_LENGTH = 10_000
 MAX_NODES = 5_000
@@ -48,10 +60,11 @@ MAX_DEPTH = 100
 MAX_LITERAL = 100
 MAX_EXPONENT = 100
 MAX_BITS = 2_048
+MAX_RESULT_NODES = 20_000
 
 _SAME_NAME = ("acos", "asin", "atan", "cos", "cosh", "exp", "log", "sin", "sinh", "tan", "tanh")
 #: The callable functions (read-only), by the name used in model files.
-FUNCTIONS: Mapping[str, object] = types.MappingProxyType(
+FUNCTIONS: Mapping[str, Callable[..., sympy.Expr]] = types.MappingProxyType(
     {
         **{name: getattr(sympy, name) for name in _SAME_NAME},
         "abs": sympy.Abs,
@@ -60,8 +73,9 @@ FUNCTIONS: Mapping[str, object] = types.MappingProxyType(
         "sqrt": sympy.sqrt,
     }
 )
-#: Names a model may not declare: they would shadow a function or ``pi``.
-RESERVED = frozenset(FUNCTIONS) | {"pi"}
+#: Names a model may not declare: they would shadow a function or ``pi``, or are Python
+#: keywords (``lambda``, ``None``, ...) that the expression syntax cannot use as names.
+RESERVED = frozenset(FUNCTIONS) | {"pi"} | frozenset(keyword.kwlist)
 
 _ARITY = {"atan2": 2}  # every other function takes exactly one argument
 
@@ -83,6 +97,14 @@ _SHADOW: dict[str, Callable[..., complex]] = {
     "atan2": _atan2,
     "sign": _sign,
 }
+# The same in mpmath, keyed by SymPy class, for :func:`evaluate`.
+_MPMATH: dict[type, Callable[..., mpmath.mpc]] = {
+    **{getattr(sympy, name): getattr(mpmath, name) for name in _SAME_NAME},
+    sympy.Abs: lambda z: mpmath.mpc(abs(z)),
+    sympy.atan2: lambda y, x: mpmath.atan2(y.real, x.real) if not (y.imag or x.imag) else None,
+    sympy.sign: lambda z: z / abs(z) if z else mpmath.mpc(0),
+}
+_GROWING = (sympy.exp, sympy.sinh, sympy.cosh)
 _ARITHMETIC: dict[type, Callable] = {
     ast.Add: operator.add,
     ast.Sub: operator.sub,
@@ -137,7 +159,13 @@ _NOT_COUNTED = (ast.expr_context, ast.operator, ast.unaryop, ast.boolop, ast.cmp
 _NONFINITE = (sympy.nan, sympy.zoo, sympy.oo, -sympy.oo)
 
 
-def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str) -> sympy.Expr:
+def parse_expression(
+    text: str,
+    names: Mapping[str, sympy.Expr],
+    *,
+    field: str,
+    values: Mapping[str, float] | None = None,
+) -> sympy.Expr:
     """Turn the text of a model-file expression into a SymPy expression, safely.
 
     Parameters
@@ -149,6 +177,11 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
         order of the mapping is the order used in error messages.
     field : str
         Where the text comes from, for example ``"dynamics.x2"``; it prefixes error messages.
+    values : Mapping[str, float], optional
+        Numeric values of some declared names (a model's known constants). They are used only
+        for the checks: a constant subexpression must stay finite and real with them
+        (``sqrt(-c)`` with ``c = 1`` is refused), and a divisor must not vanish identically.
+        The result keeps the symbols.
 
     Returns
     -------
@@ -168,6 +201,10 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
     2*sin(x)**2
     >>> parse_expression("1.2*x - 1e-3", {"x": x}, field="dynamics.x")
     6*x/5 - 1/1000
+    >>> parse_expression("sqrt(-1)*x", {"x": x}, field="dynamics.x")
+    Traceback (most recent call last):
+    ...
+    adaptrack._errors.ExpressionError: dynamics.x: non-real constant sqrt(-1): expressions must ...
     """
     if not isinstance(text, str):
         raise ExpressionError(f"expected a string, got {type(text).__name__}", field=field)
@@ -187,10 +224,14 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
         return f"at line {line}, column {column}" if "\n" in text else f"at column {column}"
 
     nested = ExpressionError(f"expression nested too deeply (limit {MAX_DEPTH})", field=field)
-    if "\0" in src:
-        before = src[: src.index("\0")]
-        line, column = before.count("\n") + 1, len(before) - before.rfind("\n")
-        raise ExpressionError(f"invalid syntax: null character {where(line, column)}", field=field)
+    for bad, why in (("\0", "null character"), ("#", "'#' (a comment would drop the rest)")):
+        if bad in src:
+            before = src[: src.index(bad)]
+            line, column = before.count("\n") + 1, len(before) - before.rfind("\n")
+            raise ExpressionError(f"invalid syntax: {why} {where(line, column)}", field=field)
+    size = _token_count(src)
+    if size > MAX_NODES:
+        raise ExpressionError(f"expression too large (over {MAX_NODES} nodes)", field=field)
     try:
         tree = ast.parse(src, mode="eval")
     except SyntaxError as exc:
@@ -201,7 +242,8 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
     except (RecursionError, MemoryError):
         raise nested from None
 
-    stack, count = [(tree.body, 1)], 0
+    stack: list[tuple[ast.AST, int]] = [(tree.body, 1)]
+    count = 0
     while stack:
         node, depth = stack.pop()
         count += 1
@@ -218,7 +260,11 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
             )
             stack.append((child, depth if chained else depth + 1))
 
-    value, _ = _Converter(src, names, field).convert(tree.body)
+    value, _ = _Converter(src, names, field, values or {}).convert(tree.body)
+    result_nodes = _sympy_size(value, MAX_RESULT_NODES)
+    if result_nodes > MAX_RESULT_NODES:
+        message = f"expression too large after parsing (over {MAX_RESULT_NODES} nodes)"
+        raise ExpressionError(message, field=field)
     if value.has(*_NONFINITE):
         raise ExpressionError("expression is not finite", field=field)
     if _bits(value) > MAX_BITS:
@@ -228,6 +274,185 @@ def parse_expression(text: str, names: Mapping[str, sympy.Symbol], *, field: str
 
 
 _FAMILIES = ({ast.Add, ast.Sub}, {ast.Mult, ast.Div})
+_OPERATORS = {"+", "-", "*", "/", "**", "%", "//", "@", "&", "|", "^", "~", "<<", ">>"}
+
+
+def _token_count(src: str) -> int:
+    """Lower bound of the number of syntax-tree nodes: names, numbers and operators.
+
+    Each of them makes exactly one node, so the count is known before :func:`ast.parse`
+    runs. Text that does not tokenize gives the count so far; the parser reports it.
+    """
+    count = 0
+    try:
+        for tok in tokenize.generate_tokens(io.StringIO(src).readline):
+            if tok.type in (tokenize.NAME, tokenize.NUMBER):
+                count += 1
+            elif tok.type == tokenize.OP and tok.string in _OPERATORS:
+                count += 1
+    except (tokenize.TokenError, SyntaxError):
+        pass
+    return count
+
+
+def _sympy_size(expr: sympy.Basic, limit: int) -> int:
+    """Number of nodes of a SymPy tree, counted iteratively up to just past ``limit``."""
+    stack, count = [expr], 0
+    while stack and count <= limit:
+        node = stack.pop()
+        count += 1
+        stack.extend(node.args)
+    return count
+
+
+def evaluate(expr: sympy.Expr, point: Mapping[sympy.Symbol, float], dps: int) -> mpmath.mpc | None:
+    """The value of ``expr`` at ``point`` with ``dps`` significant digits (mpmath), or None.
+
+    Each distinct subexpression is evaluated once, bottom-up and without recursion, so a
+    deep or repetitive tree (a nested ``sin``, a second derivative by the chain rule) costs
+    its number of distinct nodes. Nothing can run away: a value beyond about 10**330 in
+    magnitude, an ``exp`` or power that would exceed it, a division by zero or an unknown
+    symbol gives None.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    point : Mapping[sympy.Symbol, float]
+        A value for every free symbol.
+    dps : int
+        Working precision in decimal digits.
+
+    Returns
+    -------
+    mpmath.mpc or None
+        None when ``expr`` cannot be evaluated there within the bounds.
+
+    Examples
+    --------
+    >>> x = sympy.Symbol("x")
+    >>> abs(evaluate(sympy.sin(x)**2 + sympy.cos(x)**2 - 1, {x: 0.7}, 30)) < 1e-29
+    True
+    >>> evaluate(sympy.exp(sympy.exp(1000 * x)), {x: 0.7}, 30) is None
+    True
+    """
+    memo: dict[sympy.Basic, mpmath.mpc] = {}
+    stack: list[sympy.Basic] = [expr]
+    with mpmath.workdps(dps):
+        try:
+            while stack:
+                node = stack[-1]
+                if node in memo:
+                    stack.pop()
+                    continue
+                known = node.is_Add or node.is_Mul or node.is_Pow or type(node) in _MPMATH
+                pending = [a for a in node.args if a not in memo] if known else []
+                if pending:
+                    stack.extend(pending)
+                    continue
+                stack.pop()
+                value = _value(node, [memo[a] for a in node.args]) if known else _leaf(node, point)
+                if value is None or not mpmath.isfinite(value) or mpmath.mag(value) > _MAX_MAG:
+                    return None
+                memo[node] = mpmath.mpc(value)
+        except (ArithmeticError, ValueError, TypeError, KeyError, RecursionError):
+            return None
+    return memo[expr]
+
+
+_MAX_MAG = 1100  # bits: about 10**330, beyond any double
+
+
+def _value(node: sympy.Basic, args: list[mpmath.mpc]) -> mpmath.mpc | None:
+    if node.is_Add:
+        return mpmath.fsum(args)
+    if node.is_Mul:
+        return mpmath.fprod(args)
+    if node.is_Pow:
+        base, exp = args
+        if base == 0:
+            return None if exp.real <= 0 else mpmath.mpc(0)
+        if abs(exp) * max(abs(mpmath.mag(base)), 1) > _MAX_MAG:
+            return None
+        return mpmath.power(base, exp)
+    if type(node) in _GROWING and abs(args[0].real) > _MAX_MAG:
+        return None  # exp, sinh, cosh of a large argument: beyond the bound anyway
+    return _MPMATH[type(node)](*args)
+
+
+def _leaf(node: sympy.Basic, point: Mapping[sympy.Symbol, float]) -> mpmath.mpc | None:
+    if node.is_Symbol:
+        return mpmath.mpc(point[node])
+    if node.is_Rational:
+        return mpmath.mpc(mpmath.mpf(node.p) / node.q)
+    if not node.free_symbols:  # pi, E, I, a Float
+        re, im = sympy.N(node, mpmath.mp.dps + 5).as_real_imag()
+        return mpmath.mpc(sympy.Float(re)._mpf_, sympy.Float(im)._mpf_)
+    return None  # a function this evaluator does not know: undecided
+
+
+def _vanishes(expr: sympy.Expr, values: Mapping[sympy.Symbol, float]) -> bool:
+    """True when ``expr`` is zero at three seeded random points (so identically zero).
+
+    Symbols with a known value take it; the others are drawn from [0.3, 1.7]. An expression
+    that cannot be evaluated there is not called zero.
+    """
+    rng = random.Random(20260101)
+    syms = sorted(expr.free_symbols, key=str)
+    return all(
+        vanishes_at(expr, {s: values.get(s, rng.uniform(0.3, 1.7)) for s in syms}) is True
+        for _ in range(3)
+    )
+
+
+def noise(coarse: mpmath.mpc, fine: mpmath.mpc) -> bool:
+    """True when a value computed with 30 digits (``coarse``) and with 50 (``fine``) is zero.
+
+    A zero leaves only rounding noise, which shrinks by about 20 orders of magnitude
+    from 30 to 50 digits (or is exactly zero in one of them); a non-zero value stays put.
+
+    Parameters
+    ----------
+    coarse, fine : mpmath.mpc
+        The two values.
+
+    Returns
+    -------
+    bool
+    """
+    return bool(coarse == 0 or fine == 0 or abs(fine) <= mpmath.mpf(10) ** -12 * abs(coarse))
+
+
+def vanishes_at(expr: sympy.Expr, point: Mapping[sympy.Symbol, float]) -> bool | None:
+    """Whether ``expr`` is zero at ``point``: None when it cannot be evaluated there.
+
+    Evaluated with 30 and with 50 digits: a zero gives only rounding noise, which shrinks
+    by about 20 orders of magnitude from the first to the second, while a non-zero value
+    stays put. No scale is needed, so tiny and huge values are judged alike.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    point : Mapping[sympy.Symbol, float]
+        A value for every free symbol.
+
+    Returns
+    -------
+    bool or None
+
+    Examples
+    --------
+    >>> x = sympy.Symbol("x")
+    >>> vanishes_at((x + 1)**30 - sympy.expand((x + 1)**30), {x: 0.7})
+    True
+    >>> vanishes_at(1e-300 * x, {x: 0.7})
+    False
+    """
+    coarse, fine = evaluate(expr, point, 30), evaluate(expr, point, 50)
+    if coarse is None or fine is None:
+        return None
+    return noise(coarse, fine)
 
 
 def _same_family(child: ast.AST, op: ast.operator) -> bool:
@@ -246,8 +471,12 @@ def _bits(expr: sympy.Expr) -> int:
 class _Converter:
     """Converts a checked tree; each node gives (SymPy value, complex shadow or None)."""
 
-    def __init__(self, src: str, names: Mapping[str, sympy.Symbol], field: str):
+    def __init__(
+        self, src: str, names: Mapping[str, sympy.Expr], field: str, values: Mapping[str, float]
+    ):
         self.src, self.names, self.field = src, names, field
+        self.values = values
+        self.by_symbol = {names[k]: float(v) for k, v in values.items() if k in names}
         self.ascii = src.isascii()
         self.lines = [line.encode() for line in src.split("\n")]
 
@@ -284,6 +513,17 @@ class _Converter:
         return z
 
     def convert(self, node: ast.expr) -> tuple[sympy.Expr, complex | None]:
+        value, shadow = self.convert_node(node)
+        # compiled code computes in real arithmetic: a non-real constant cannot be run
+        if shadow is not None and shadow.imag and abs(shadow.imag) > 1e-12 * abs(shadow):
+            if value.is_extended_real is not True:
+                raise self.fail(
+                    f"non-real constant {self.snippet(node)}: expressions must be real "
+                    "(compiled code computes in real arithmetic)"
+                )
+        return value, shadow
+
+    def convert_node(self, node: ast.expr) -> tuple[sympy.Expr, complex | None]:
         if isinstance(node, ast.Constant):
             return self.constant(node)
         if isinstance(node, ast.Name):
@@ -327,6 +567,8 @@ class _Converter:
         ident = node.id if self.ascii else self.segment(node)
         if ident in self.names:
             value = self.names[ident]
+            if ident in self.values:  # a declared value (a constant) is checked like a literal
+                return value, complex(self.values[ident])
             try:  # a name declared as a number gets a shadow like a literal
                 return value, None if value.free_symbols else complex(value)
             except (AttributeError, TypeError, OverflowError):
@@ -344,9 +586,23 @@ class _Converter:
         # A left-deep chain a + b - c + ... (or a * b / c ...) is walked iteratively, so a
         # long flat sum costs no recursion (the depth check counts such a chain as one level).
         chain = [node]
-        while _same_family(chain[-1].left, chain[-1].op):
-            chain.append(chain[-1].left)
+        while isinstance(left := chain[-1].left, ast.BinOp) and _same_family(left, chain[-1].op):
+            chain.append(left)
         acc = self.convert(chain[-1].left)
+        if isinstance(node.op, ast.Add | ast.Sub):
+            # one Add of all terms: adding them one by one re-flattens the growing sum at
+            # every step (quadratic); SymPy's Add is canonical, so the result is the same
+            terms, shadow = [acc[0]], acc[1]
+            for level in reversed(chain):
+                right, rs = self.convert(level.right)
+                plus = isinstance(level.op, ast.Add)
+                terms.append(right if plus else self.build(level, operator.neg, right))
+                if shadow is not None and rs is not None:
+                    step = functools.partial(operator.add if plus else operator.sub, shadow, rs)
+                    shadow = self.numeric(level, step, "expression is not finite")
+                else:
+                    shadow = None
+            return self.build(node, sympy.Add, *terms), shadow
         for level in reversed(chain):
             acc = self.apply(level, acc, self.convert(level.right))
         return acc
@@ -354,8 +610,10 @@ class _Converter:
     def apply(self, node: ast.BinOp, left_pair, right_pair) -> tuple[sympy.Expr, complex | None]:
         """One arithmetic step of ``node`` on converted operands."""
         (left, ls), (right, rs) = left_pair, right_pair
-        if isinstance(node.op, ast.Div) and right == 0:
+        if isinstance(node.op, ast.Div) and (right == 0 or rs == 0):
             raise self.fail("division by zero")
+        if isinstance(node.op, ast.Div) and rs is None:
+            self.check_divisor(node.right, right)
         op, shadow = _ARITHMETIC[type(node.op)], None
         if ls is not None and rs is not None:
             shadow = self.numeric(node, lambda: op(ls, rs), "division by zero")
@@ -373,10 +631,17 @@ class _Converter:
         shadow = None
         if bs is not None and es is not None:
             shadow = self.numeric(node, lambda: bs**es, "expression is not finite")
+        elif bs is None and es is not None and es.real < 0:
+            self.check_divisor(node.left, base)
         value = self.build(node, sympy.Pow, base, exp)
         if value.has(*_NONFINITE):
             raise self.fail("expression is not finite")
         return value, shadow
+
+    def check_divisor(self, node: ast.expr, divisor: sympy.Expr) -> None:
+        """Refuse a divisor (or base of a negative power) that is identically zero."""
+        if _sympy_size(divisor, MAX_NODES) <= MAX_NODES and _vanishes(divisor, self.by_symbol):
+            raise self.fail(f"division by zero: {self.snippet(node)} is identically zero")
 
     def call(self, node: ast.Call) -> tuple[sympy.Expr, complex | None]:
         if not isinstance(node.func, ast.Name):
@@ -397,7 +662,7 @@ class _Converter:
             return self.power(node, args[0], (sympy.S.Half, 0.5 + 0j))
         shadow = None
         if all(s is not None for _, s in args):
-            shadows = [s for _, s in args]
+            shadows = [s for _, s in args if s is not None]
             if name == "atan2" and any(s.imag for s in shadows):  # SymPy can take minutes on it
                 raise self.fail("function 'atan2' takes real arguments")
             shadow = self.numeric(node, lambda: _SHADOW[name](*shadows), "expression is not finite")
