@@ -1,0 +1,40 @@
+"""Robot manipulators (thesis Ch. 6): rigid serial chains and flexible joints.
+
+A :class:`Manipulator` is built from a URDF file (:func:`from_urdf`), a TOML
+robot file or a bundled name (:func:`load_robot`), or from :class:`Joint` and
+:class:`Link` values. It gives M(q), C(q, qd) (Christoffel), g(q), the
+regressor over the base inertial parameters and the Slotine-Li regressor,
+symbolically and compiled (:meth:`Manipulator.compile`), and the
+flexible-joint plant (6.3.1)-(6.3.3) (:meth:`Manipulator.with_flexible_joints`).
+See ``docs/robots.md``.
+"""
+
+from ._base import BaseParameters as BaseParameters
+from ._chain import PARAMETER_NAMES as PARAMETER_NAMES
+from ._chain import Joint as Joint
+from ._chain import Link as Link
+from ._chain import rotation_rpy as rotation_rpy
+from ._dynamics import Dynamics as Dynamics
+from ._files import bundled_robots as bundled_robots
+from ._files import load_robot as load_robot
+from ._files import parse_robot as parse_robot
+from ._flexible import flexible_joint_plant as flexible_joint_plant
+from ._manipulator import DEFAULT_GRAVITY as DEFAULT_GRAVITY
+from ._manipulator import Manipulator as Manipulator
+from ._urdf import from_urdf as from_urdf
+
+__all__ = [
+    "DEFAULT_GRAVITY",
+    "PARAMETER_NAMES",
+    "BaseParameters",
+    "Dynamics",
+    "Joint",
+    "Link",
+    "Manipulator",
+    "bundled_robots",
+    "flexible_joint_plant",
+    "from_urdf",
+    "load_robot",
+    "parse_robot",
+    "rotation_rpy",
+]

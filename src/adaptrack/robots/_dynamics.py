@@ -1,0 +1,123 @@
+"""Compiled numeric functions of a :class:`Manipulator`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .._errors import ProblemsError
+from ._program import BACKENDS, compile_program
+
+if TYPE_CHECKING:
+    from ._manipulator import Manipulator
+
+__all__ = ["Dynamics"]
+
+
+class Dynamics:
+    """``tau``, ``M``, ``C qd``, ``C``, ``g``, the regressors and ``Mdot`` as fast functions.
+
+    Each function is generated from the model's recursive Newton-Euler program
+    and compiled the first time it is called (numba machine code cached on
+    disk, or plain Python). Arguments are float vectors of length n; results are
+    float arrays. Made by :meth:`Manipulator.compile`.
+
+    Parameters
+    ----------
+    robot
+        The manipulator.
+    backend
+        ``"numba"`` or ``"python"``.
+    cache_dir
+        Kernel cache folder (numba).
+
+    Examples
+    --------
+    >>> from adaptrack.robots import load_robot
+    >>> dyn = load_robot("arm2_ex6_4_1").compile(backend="python")
+    >>> q, qd, qdd = [0.1, 0.2], [0.3, -0.4], [1.0, 2.0]
+    >>> tau = dyn.mass_matrix(q) @ qdd + dyn.coriolis(q, qd) + dyn.gravity(q)
+    >>> bool(np.allclose(dyn.tau(q, qd, qdd), tau, atol=1e-12))
+    True
+    >>> bool(np.allclose(dyn.regressor(q, qd, qdd) @ dyn.theta, tau, atol=1e-12))
+    True
+    """
+
+    def __init__(self, robot: Manipulator, *, backend: str = "numba", cache_dir: Any = None):
+        self.robot = robot
+        self.backend = backend
+        self.cache_dir = cache_dir
+        if backend not in BACKENDS:
+            raise ProblemsError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+        self._kernels: dict[str, Callable[..., np.ndarray]] = {}
+
+    def kernel(self, name: str) -> Callable[..., np.ndarray]:
+        """The raw compiled function of program ``name`` (float64 arrays in, 2-D array out)."""
+        fn = self._kernels.get(name)
+        if fn is None:
+            program = self.robot.program(name)
+            stem = f"{self.robot.name}_{name}".replace("-", "_")
+            stem = "".join(c if c.isalnum() or c == "_" else "_" for c in stem)
+            fn = compile_program(
+                program, f"k_{stem}", backend=self.backend, cache_dir=self.cache_dir
+            )
+            self._kernels[name] = fn
+        return fn
+
+    @cached_property
+    def theta(self) -> np.ndarray:
+        """Values of the base parameters (the ``theta`` with ``Y theta = tau``)."""
+        return np.array(self.robot.base_parameters.values)
+
+    def _vec(self, value: Any, what: str) -> np.ndarray:
+        arr = np.ascontiguousarray(value, dtype=np.float64)
+        if arr.shape != (self.robot.n,):
+            raise ProblemsError(
+                f"{what} must be a vector of {self.robot.n} numbers; got shape {arr.shape}",
+                where=self.robot.name,
+            )
+        return arr
+
+    def tau(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
+        """``M(q) qdd + C(q, qd) qd + g(q)``."""
+        out = self.kernel("tau")(self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd"))
+        return out[:, 0]
+
+    def mass_matrix(self, q: Any) -> np.ndarray:
+        """``M(q)``."""
+        return self.kernel("M")(self._vec(q, "q"))
+
+    def coriolis(self, q: Any, qd: Any) -> np.ndarray:
+        """``C(q, qd) qd``."""
+        return self.kernel("Cqd")(self._vec(q, "q"), self._vec(qd, "qd"))[:, 0]
+
+    def coriolis_matrix(self, q: Any, qd: Any) -> np.ndarray:
+        """The Christoffel ``C(q, qd)``."""
+        return self.kernel("C")(self._vec(q, "q"), self._vec(qd, "qd"))
+
+    def gravity(self, q: Any) -> np.ndarray:
+        """``g(q)``."""
+        return self.kernel("g")(self._vec(q, "q"))[:, 0]
+
+    def regressor(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
+        """``Y(q, qd, qdd)`` over the base parameters (n x r)."""
+        return self.kernel("Y")(self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd"))
+
+    def standard_regressor(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
+        """``Y(q, qd, qdd)`` over the 10 n standard parameters."""
+        return self.kernel("Y_standard")(
+            self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd")
+        )
+
+    def slotine_li_regressor(self, q: Any, qd: Any, qr_d: Any, qr_dd: Any) -> np.ndarray:
+        """``Y(q, qd, qr', qr'')`` with ``Y theta = M qr'' + C(q, qd) qr' + g``."""
+        return self.kernel("Y_slotine_li")(
+            self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qr_d, "qr'"), self._vec(qr_dd, "qr''")
+        )
+
+    def mass_matrix_derivative(self, q: Any, qd: Any) -> np.ndarray:
+        """``Mdot = sum_k dM/dq_k qd_k`` (the symbolic time derivative, compiled)."""
+        return self.kernel("Mdot")(self._vec(q, "q"), self._vec(qd, "qd"))

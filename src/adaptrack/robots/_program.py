@@ -1,0 +1,220 @@
+"""Straight-line programs: the recursive Newton-Euler algorithm as symbolic code.
+
+Expanding the Lagrangian of a 6-joint arm gives expressions with tens of
+thousands of terms; the recursive Newton-Euler algorithm instead needs O(n)
+small vector operations per pass. A :class:`Program` keeps them as such: a list
+of temporaries ``t_k = e_k(inputs, t_0 .. t_{k-1})`` (each a few products and
+sums) and output entries written in terms of the temporaries. Identical
+subexpressions are built once (hash-consing in :class:`Builder`), which is the
+common-subexpression elimination that matters here: every rotation entry,
+angular velocity and acceleration component is shared by every pass that uses
+it.
+
+A program can be
+
+* expanded into plain SymPy expressions (:meth:`Program.expand`; for display,
+  symbolic checks and small n),
+* differentiated along a trajectory (:meth:`Program.time_derivative`, forward
+  mode through the temporaries, so ``Mdot`` costs about as much as ``M``),
+* printed as Python source and compiled, with numba or as plain Python
+  (:func:`compile_program`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+__all__ = ["BACKENDS", "Builder", "Program", "compile_program"]
+
+#: Compilation backends: numba (machine code, cached on disk) or plain Python.
+BACKENDS = ("numba", "python")
+_VERSION = "robots-program-1"
+
+
+class Builder:
+    """Collects temporaries; :meth:`let` names an expression once and reuses the name."""
+
+    def __init__(self, prefix: str = "t") -> None:
+        self.assignments: list[tuple[sp.Symbol, sp.Expr]] = []
+        self._names: dict[sp.Expr, sp.Symbol] = {}
+        self._prefix = prefix
+
+    def let(self, expr: Any) -> sp.Expr:
+        """A symbol standing for ``expr`` (atoms and negated atoms are kept inline)."""
+        expr = sp.sympify(expr)
+        if expr.is_Atom or (-expr).is_Atom:
+            return expr
+        name = self._names.get(expr)
+        if name is None:
+            name = sp.Symbol(f"{self._prefix}{len(self.assignments)}", real=True)
+            self.assignments.append((name, expr))
+            self._names[expr] = name
+        return name
+
+    def vector(self, exprs: Sequence[Any]) -> sp.Matrix:
+        """A column of :meth:`let` symbols."""
+        return sp.Matrix([self.let(e) for e in exprs])
+
+    def program(
+        self, inputs: Sequence[tuple[str, Sequence[sp.Symbol]]], outputs: sp.MatrixBase
+    ) -> Program:
+        """The program computing ``outputs`` from the named input vectors."""
+        outputs = sp.ImmutableMatrix(outputs)
+        used = set().union(*(e.free_symbols for e in outputs)) if outputs else set()
+        needed = _needed(self.assignments, used)
+        return Program(
+            inputs=tuple((name, tuple(syms)) for name, syms in inputs),
+            assignments=tuple((s, e) for s, e in self.assignments if s in needed),
+            outputs=outputs,
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Program:
+    """Straight-line code computing a matrix from named input vectors.
+
+    Parameters
+    ----------
+    inputs
+        ``(argument name, symbols)`` pairs: the arguments of the compiled
+        function, each a float vector in the order of its symbols.
+    assignments
+        ``(temporary, expression)`` in execution order.
+    outputs
+        The result, in terms of inputs and temporaries.
+    """
+
+    inputs: tuple[tuple[str, tuple[sp.Symbol, ...]], ...]
+    assignments: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    outputs: sp.ImmutableMatrix
+
+    def expand(self) -> sp.ImmutableMatrix:
+        """The outputs as expressions of the inputs only (temporaries substituted)."""
+        env: dict[sp.Symbol, sp.Expr] = {}
+        for s, e in self.assignments:
+            env[s] = e.xreplace(env)
+        return sp.ImmutableMatrix(self.outputs.xreplace(env))
+
+    def time_derivative(
+        self, rates: Mapping[sp.Symbol, sp.Expr], inputs: Sequence[tuple[str, Sequence[sp.Symbol]]]
+    ) -> Program:
+        """The program of ``d outputs / dt`` when input ``s`` moves at ``rates[s]``.
+
+        Forward-mode differentiation through the temporaries: ``dt_k = sum_s
+        (d e_k / d s) ds`` over the symbols ``s`` of ``e_k`` that move.
+        ``inputs`` are the arguments of the new program (they must include the
+        symbols of ``rates``' values).
+        """
+        builder = Builder(prefix="d")
+        builder.assignments = list(self.assignments)
+        builder._names = {e: s for s, e in self.assignments}
+        dot: dict[sp.Symbol, sp.Expr] = dict(rates)
+
+        def derivative(expr: sp.Expr) -> sp.Expr:
+            return sp.Add(*(sp.diff(expr, s) * dot[s] for s in expr.free_symbols if s in dot))
+
+        for s, e in self.assignments:
+            d = derivative(e)
+            if d != 0:
+                dot[s] = builder.let(d)
+        out = self.outputs.applyfunc(derivative)
+        return builder.program(inputs, out)
+
+
+class _Printer(PythonCodePrinter):
+    """Python source with ``math`` functions (numba compiles them to machine code)."""
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return repr(float(expr))  # the shortest text that round-trips the double
+
+    def _print_Rational(self, expr: sp.Rational) -> str:
+        return repr(float(expr))
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+        base, exp = expr.args
+        if exp == 2:
+            b = self.parenthesize(base, 1000)
+            return f"{b}*{b}"
+        return super()._print_Pow(expr, rational=rational)
+
+
+def source(program: Program, name: str, decorator: str = "") -> str:
+    """The text of ``def name(args...)`` returning the outputs as a 2-D float array."""
+    printer = _Printer({"fully_qualified_modules": True, "standard": "python3"})
+    args = [n for n, _ in program.inputs]
+    lines = [f"{decorator}def {name}({', '.join(args)}):"]
+    for arg, syms in program.inputs:
+        for i, s in enumerate(syms):
+            lines.append(f"    {s} = {arg}[{i}]")
+    rows, cols = program.outputs.shape
+    for s, e in program.assignments:
+        lines.append(f"    {s} = {printer.doprint(e)}")
+    lines.append(f"    out = np.zeros(({rows}, {cols}))")
+    for i in range(rows):
+        for j in range(cols):
+            e = program.outputs[i, j]
+            if e != 0:
+                lines.append(f"    out[{i}, {j}] = {printer.doprint(e)}")
+    lines.append("    return out")
+    return "\n".join(lines) + "\n"
+
+
+def _needed(
+    assignments: Sequence[tuple[sp.Symbol, sp.Expr]], used: set[sp.Symbol]
+) -> set[sp.Symbol]:
+    """Temporaries the outputs depend on (the others are dropped)."""
+    needed = set(used)
+    for s, e in reversed(assignments):
+        if s in needed:
+            needed |= e.free_symbols
+    return needed
+
+
+def compile_program(
+    program: Program, name: str, *, backend: str = "numba", cache_dir: Any = None
+) -> Callable[..., np.ndarray]:
+    """Compile ``program`` into ``f(*inputs) -> 2-D array``.
+
+    Parameters
+    ----------
+    program
+        The program.
+    name
+        Function name (used in the cached module).
+    backend
+        ``"numba"`` (machine code; the module is written to the kernel cache
+        so a later process loads the compiled code) or ``"python"`` (the same
+        source executed by the interpreter: no compile time, slower calls).
+    cache_dir
+        Folder of the numba module cache (default
+        :func:`adaptrack.codegen.default_cache_dir`).
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    if backend == "python":
+        text = source(program, name)
+        namespace: dict[str, Any] = {"math": math, "np": np}
+        exec(compile(text, f"<adaptrack.robots {name}>", "exec"), namespace)  # generated code
+        return namespace[name]  # type: ignore[no-any-return]
+    import numba
+
+    from ..codegen import default_cache_dir
+    from ..codegen._cache import import_module_file, module_key, write_atomic
+
+    body = source(program, name, decorator="@numba.njit(cache=True, fastmath=False)\n")
+    text = "import math\n\nimport numba\nimport numpy as np\n\n\n" + body
+    key = module_key(text, _VERSION, numba.__version__, np.__version__)
+    directory = default_cache_dir() if cache_dir is None else cache_dir
+    from pathlib import Path
+
+    path = Path(directory) / f"adaptrack_robot_{key}.py"
+    write_atomic(path, text)
+    module = import_module_file(path, f"adaptrack_robot_{key}")
+    return getattr(module, name)  # type: ignore[no-any-return]
