@@ -53,13 +53,13 @@ def configuration(model, q):
 def dynamics(model, data, q, qd, qdd):
     """(M, C qd, g, tau, standard regressor in our parameter order) from Pinocchio."""
     qp = configuration(model, q)
-    m = pin.crba(model, data, qp)
+    m = np.asarray(pin.crba(model, data, qp)).reshape(model.nv, model.nv)
     m = np.triu(m) + np.triu(m, 1).T  # crba fills the upper triangle
     g = pin.computeGeneralizedGravity(model, data, qp).copy()
     cqd = pin.nonLinearEffects(model, data, qp, qd) - g
     tau = pin.rnea(model, data, qp, qd, qdd).copy()
-    y = pin.computeJointTorqueRegressor(model, data, qp, qd, qdd).copy()
     n = model.nv
+    y = np.asarray(pin.computeJointTorqueRegressor(model, data, qp, qd, qdd)).reshape(n, 10 * n)
     y = np.hstack([y[:, 10 * k : 10 * k + 10][:, ORDER] for k in range(n)])
     return m, cqd, g, tau, y
 
