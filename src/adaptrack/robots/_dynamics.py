@@ -52,25 +52,35 @@ class Dynamics:
         self.cache_dir = cache_dir
         if backend not in BACKENDS:
             raise ProblemsError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
-        self._kernels: dict[str, Callable[..., np.ndarray]] = {}
+        self._modules: dict[str, Any] = {}
+
+    def _module(self, name: str) -> Any:
+        module = self._modules.get(name)
+        if module is None:
+            robot = self.robot
+            regressor = name in ("Y", "Y_slotine_li")
+            module = compile_program(
+                lambda: robot.program(name),
+                "kernel",
+                key=f"{robot.content_hash}\x1f{name}",
+                backend=self.backend,
+                cache_dir=self.cache_dir,
+                constants=(lambda: {"THETA": robot.base_parameters.values}) if regressor else None,
+            )
+            self._modules[name] = module
+        return module
 
     def kernel(self, name: str) -> Callable[..., np.ndarray]:
-        """The raw compiled function of program ``name`` (float64 arrays in, 2-D array out)."""
-        fn = self._kernels.get(name)
-        if fn is None:
-            program = self.robot.program(name)
-            stem = f"{self.robot.name}_{name}".replace("-", "_")
-            stem = "".join(c if c.isalnum() or c == "_" else "_" for c in stem)
-            fn = compile_program(
-                program, f"k_{stem}", backend=self.backend, cache_dir=self.cache_dir
-            )
-            self._kernels[name] = fn
-        return fn
+        """The compiled function of program ``name`` (float64 arrays in, 2-D array out).
+
+        See :meth:`Manipulator.program` for the names and their inputs.
+        """
+        return self._module(name).kernel  # type: ignore[no-any-return]
 
     @cached_property
     def theta(self) -> np.ndarray:
         """Values of the base parameters (the ``theta`` with ``Y theta = tau``)."""
-        return np.array(self.robot.base_parameters.values)
+        return np.array(self._module("Y").THETA)
 
     def _vec(self, value: Any, what: str) -> np.ndarray:
         arr = np.ascontiguousarray(value, dtype=np.float64)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -189,7 +190,6 @@ class Manipulator:
         cache = self._programs
         if name not in cache:
             p = self._passes
-            base = self.base_parameters.columns
             if name == "tau":
                 cache[name] = p.torque()
             elif name == "M":
@@ -201,11 +201,11 @@ class Manipulator:
             elif name == "g":
                 cache[name] = p.gravity()
             elif name == "Y":
-                cache[name] = p.regressor(base)
+                cache[name] = p.regressor(self.base_parameters.columns)
             elif name == "Y_standard":
                 cache[name] = p.regressor(range(10 * self.n))
             elif name == "Y_slotine_li":
-                cache[name] = p.slotine_li(base)
+                cache[name] = p.slotine_li(self.base_parameters.columns)
             else:
                 cache[name] = self.program("M").time_derivative(
                     dict(zip(self.q, self.qd, strict=True)), [("q", self.q), ("qd", self.qd)]
@@ -213,10 +213,20 @@ class Manipulator:
         return cache[name]
 
     @cached_property
+    def content_hash(self) -> str:
+        """SHA-256 of everything that changes the dynamics (keys the compiled kernels)."""
+        parts = [sp.srepr(v) for v in self.gravity]
+        for j, link in zip(self.joints, self.links, strict=True):
+            parts += [j.kind, sp.srepr(j.origin_xyz), sp.srepr(j.origin_rotation), sp.srepr(j.axis)]
+            parts += [sp.srepr(link.mass), sp.srepr(link.com), sp.srepr(link.inertia)]
+        return hashlib.sha256("\x1f".join(parts).encode()).hexdigest()
+
+    @cached_property
     def base_parameters(self) -> BaseParameters:
         """The base (identifiable) parameters, see :mod:`adaptrack.robots._base`."""
-        program = self._passes.regressor(range(10 * self.n))
-        fn = compile_program(program, "standard_regressor", backend="python")
+        fn = compile_program(
+            lambda: self.program("Y_standard"), "kernel", key="", backend="python"
+        ).kernel
         values = np.array([float(v) for v in self.standard_values])
         return base_parameters(fn, self.n, self.standard_names, self.standard_symbols, values)
 

@@ -17,14 +17,19 @@ A program can be
 * differentiated along a trajectory (:meth:`Program.time_derivative`, forward
   mode through the temporaries, so ``Mdot`` costs about as much as ``M``),
 * printed as Python source and compiled, with numba or as plain Python
-  (:func:`compile_program`).
+  (:func:`compile_program`); numba modules are cached on disk under a key of
+  the model's content, so a warm process skips the symbolic work too.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -35,7 +40,17 @@ __all__ = ["BACKENDS", "Builder", "Program", "compile_program"]
 
 #: Compilation backends: numba (machine code, cached on disk) or plain Python.
 BACKENDS = ("numba", "python")
-_VERSION = "robots-program-1"
+_GENERATORS = ("_program.py", "_rnea.py", "_base.py", "_chain.py")
+
+
+@functools.cache
+def _generator_hash() -> str:
+    """Hash of the code that generates kernels: a change to it invalidates cached modules."""
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for name in _GENERATORS:
+        digest.update((here / name).read_bytes())
+    return digest.hexdigest()
 
 
 class Builder:
@@ -178,43 +193,65 @@ def _needed(
 
 
 def compile_program(
-    program: Program, name: str, *, backend: str = "numba", cache_dir: Any = None
-) -> Callable[..., np.ndarray]:
-    """Compile ``program`` into ``f(*inputs) -> 2-D array``.
+    build: Callable[[], Program],
+    name: str,
+    *,
+    key: str,
+    backend: str = "numba",
+    cache_dir: Any = None,
+    constants: Callable[[], Mapping[str, tuple[float, ...]]] | None = None,
+) -> Any:
+    """Compile a program into a module with ``name(*inputs) -> 2-D array``.
 
     Parameters
     ----------
-    program
-        The program.
+    build
+        Builds the program (called only when the module is not cached).
     name
-        Function name (used in the cached module).
+        Function name.
+    key
+        Identifies the program's content (model hash and program name): the
+        numba module is cached under it, so a later process imports the
+        compiled code without building the symbolic program again.
     backend
-        ``"numba"`` (machine code; the module is written to the kernel cache
-        so a later process loads the compiled code) or ``"python"`` (the same
-        source executed by the interpreter: no compile time, slower calls).
+        ``"numba"`` (machine code, cached in ``cache_dir``) or ``"python"``
+        (the same source run by the interpreter: no compile time, slow calls).
     cache_dir
         Folder of the numba module cache (default
         :func:`adaptrack.codegen.default_cache_dir`).
+    constants
+        Tuples of floats written into the module next to the function (with it
+        in the cache), e.g. the base parameter values that go with a regressor.
+
+    Returns
+    -------
+    module
+        A module (numba) or namespace (python) with the function and constants.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+
+    def text(decorator: str) -> str:
+        extra = "".join(
+            f"{k} = {tuple(float(x) for x in v)!r}\n" for k, v in (constants or dict)().items()
+        )
+        return extra + "\n\n" + source(build(), name, decorator=decorator)
+
     if backend == "python":
-        text = source(program, name)
         namespace: dict[str, Any] = {"math": math, "np": np}
-        exec(compile(text, f"<adaptrack.robots {name}>", "exec"), namespace)  # generated code
-        return namespace[name]  # type: ignore[no-any-return]
+        code = compile(text(""), f"<adaptrack.robots {name}>", "exec")
+        exec(code, namespace)  # generated from the model's own program, never from file text
+        return SimpleNamespace(**namespace)
     import numba
 
     from ..codegen import default_cache_dir
     from ..codegen._cache import import_module_file, module_key, write_atomic
 
-    body = source(program, name, decorator="@numba.njit(cache=True, fastmath=False)\n")
-    text = "import math\n\nimport numba\nimport numpy as np\n\n\n" + body
-    key = module_key(text, _VERSION, numba.__version__, np.__version__)
-    directory = default_cache_dir() if cache_dir is None else cache_dir
-    from pathlib import Path
-
-    path = Path(directory) / f"adaptrack_robot_{key}.py"
-    write_atomic(path, text)
-    module = import_module_file(path, f"adaptrack_robot_{key}")
-    return getattr(module, name)  # type: ignore[no-any-return]
+    stem = "adaptrack_robot_" + module_key(
+        key, _generator_hash(), numba.__version__, np.__version__
+    )
+    path = Path(default_cache_dir() if cache_dir is None else cache_dir) / f"{stem}.py"
+    if not path.is_file():
+        header = "import math\n\nimport numba\nimport numpy as np\n\n"
+        write_atomic(path, header + text("@numba.njit(cache=True)\n"))
+    return import_module_file(path, stem)
