@@ -1,5 +1,4 @@
-"""The bundled arm of Example 6.4.1
-against the thesis's closed forms (6.4.46)-(6.4.48), (6.4.59)."""
+"""The bundled arm of Example 6.4.1 against (6.4.46)-(6.4.48) and the corrected (6.4.59)."""
 
 from __future__ import annotations
 
