@@ -16,6 +16,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Dynamics"]
 
+_F64 = np.dtype(np.float64)
+
 
 class Dynamics:
     """``tau``, ``M``, ``C qd``, ``C``, ``g``, the regressors and ``Mdot`` as fast functions.
@@ -53,6 +55,7 @@ class Dynamics:
         if backend not in BACKENDS:
             raise ProblemsError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
         self._modules: dict[str, Any] = {}
+        self._shape = (robot.n,)
 
     def _module(self, name: str) -> Any:
         module = self._modules.get(name)
@@ -83,6 +86,10 @@ class Dynamics:
         return np.array(self._module("Y").THETA)
 
     def _vec(self, value: Any, what: str) -> np.ndarray:
+        # fast path: a float64 vector as the kernels take it (this runs in control loops)
+        if type(value) is np.ndarray and value.shape == self._shape and value.dtype is _F64:
+            if value.flags.c_contiguous:
+                return value
         arr = np.ascontiguousarray(value, dtype=np.float64)
         if arr.shape != (self.robot.n,):
             raise ProblemsError(

@@ -1,0 +1,160 @@
+"""A 6-joint URDF arm: build and compile time, and evaluation speed against Pinocchio.
+
+1. Build + compile: a fresh process loads the URDF and makes the first call of
+   the numba ``tau``, ``M`` and base-regressor kernels, with an empty kernel
+   cache (cold) and then again with the cache it left (warm: the modules are
+   found under the model's content hash, so neither the symbolic programs nor
+   the machine code are built again). Process start and ``import adaptrack``
+   are reported separately.
+2. Evaluation, in one process: adaptrack's compiled ``tau(q, qd, qdd)``,
+   ``M(q)`` and regressor ``Y(q, qd, qdd)`` (the public methods, which check
+   their arguments, and the raw kernels) against Pinocchio's ``rnea``, ``crba``
+   and ``computeJointTorqueRegressor`` called from Python; minimum over repeats
+   of the time per call, and the ratio adaptrack / Pinocchio.
+
+The arm: the UR5 of ``example-robot-data`` when that package is installed,
+otherwise the 6-joint test arm ``tests/robots/data/chain6.urdf``.
+
+Run: ``python benchmarks/bench_robots.py [--repeats 5] [--calls 20000]``
+(needs ``pip install pin``; ``example-robot-data`` optional).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ[_var] = "1"  # small matrices: BLAS threads only add overhead
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import site  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+_ERD = "cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
+
+_CHILD = """
+import json, sys, time
+t0 = time.perf_counter()
+import adaptrack.robots as robots
+t1 = time.perf_counter()
+robot = robots.from_urdf(sys.argv[1])
+t2 = time.perf_counter()
+dyn = robot.compile(backend="numba")
+q = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6]
+dyn.tau(q, q, q)
+t3 = time.perf_counter()
+dyn.mass_matrix(q)
+t4 = time.perf_counter()
+dyn.regressor(q, q, q)
+dyn.theta
+t5 = time.perf_counter()
+print(json.dumps({"import": t1 - t0, "load": t2 - t1, "tau": t3 - t2, "M": t4 - t3,
+                  "Y": t5 - t4, "build_compile": t5 - t1}))
+"""
+
+
+def arm() -> Path:
+    for root in [*site.getsitepackages(), *sys.path]:
+        path = Path(root) / _ERD
+        if path.is_file():
+            return path
+    return ROOT / "tests" / "robots" / "data" / "chain6.urdf"
+
+
+def build_times(path: Path) -> dict[str, dict[str, float]]:
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "ADAPTRACK_CACHE_DIR": cache}
+        env["PYTHONPATH"] = str(ROOT / "src") + os.pathsep + env.get("PYTHONPATH", "")
+        for label in ("cold", "warm"):
+            res = subprocess.run(
+                [sys.executable, "-c", _CHILD, str(path)],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            out[label] = json.loads(res.stdout.strip().splitlines()[-1])
+    return out
+
+
+def per_call(fn, args, calls: int, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(calls):
+            fn(*args)
+        best = min(best, (time.perf_counter() - t) / calls)
+    return best
+
+
+def evaluation(path: Path, calls: int, repeats: int) -> list[tuple[str, float, float, float]]:
+    import pinocchio as pin
+
+    from adaptrack.robots import from_urdf
+
+    robot = from_urdf(path)
+    dyn = robot.compile(backend="numba")
+    model = pin.buildModelFromUrdf(str(path))
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    q, qd, qdd = rng.standard_normal((3, robot.n))
+    for name in ("tau", "M", "Y"):
+        dyn.kernel(name)  # compile before timing
+    dyn.tau(q, qd, qdd), dyn.mass_matrix(q), dyn.regressor(q, qd, qdd)
+    k_tau, k_m, k_y = dyn.kernel("tau"), dyn.kernel("M"), dyn.kernel("Y")
+    rows = []
+    for label, ours, raw, ref in (
+        (
+            "tau / rnea",
+            (dyn.tau, (q, qd, qdd)),
+            (k_tau, (q, qd, qdd)),
+            (pin.rnea, (model, data, q, qd, qdd)),
+        ),
+        ("M / crba", (dyn.mass_matrix, (q,)), (k_m, (q,)), (pin.crba, (model, data, q))),
+        (
+            "Y / computeJointTorqueRegressor",
+            (dyn.regressor, (q, qd, qdd)),
+            (k_y, (q, qd, qdd)),
+            (pin.computeJointTorqueRegressor, (model, data, q, qd, qdd)),
+        ),
+    ):
+        t_ours = per_call(*ours, calls, repeats)
+        t_raw = per_call(*raw, calls, repeats)
+        t_ref = per_call(*ref, calls, repeats)
+        rows.append((label, t_ours, t_raw, t_ref))
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--calls", type=int, default=20000)
+    args = ap.parse_args()
+    path = arm()
+    print(f"arm: {path.name}")
+    times = build_times(path)
+    for label, t in times.items():
+        print(
+            f"{label}: import {t['import']:.2f} s; load URDF {t['load']:.2f} s; first call of "
+            f"tau {t['tau']:.2f} s, M {t['M']:.2f} s, Y {t['Y']:.2f} s; "
+            f"build + compile {t['build_compile']:.2f} s"
+        )
+    print(f"{'per call':34s} {'adaptrack':>11s} {'raw kernel':>11s} {'Pinocchio':>11s} ratios")
+    for label, t_ours, t_raw, t_ref in evaluation(path, args.calls, args.repeats):
+        print(
+            f"{label:34s} {t_ours * 1e6:9.2f} us {t_raw * 1e6:9.2f} us {t_ref * 1e6:9.2f} us "
+            f"{t_ours / t_ref:5.2f} / {t_raw / t_ref:5.2f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
