@@ -7,26 +7,8 @@ import numpy as np
 import pytest
 
 from adaptrack import ModelError, analyze, load_model
-from adaptrack.robots import Joint, Link, Manipulator, load_robot
-
-# Example 6.3.1: m = 1, l = 1, g = 9.8, I = 1 (about the joint), k = 100, J = 1
-PENDULUM = Manipulator(
-    name="link1",
-    # about x with the mass 1 m below the joint: potential -m g l cos q, torque m g l sin q
-    joints=(Joint(name="j1", kind="revolute", axis=(1, 0, 0)),),
-    links=(Link(name="link", mass=1, com=(0, 0, -1)),),
-    gravity=(0, 0, -9.8),
-)
-
-
-def _rhs(plant, x, u):
-    subs = {
-        **dict(zip(plant.states, x, strict=True)),
-        **dict(zip(plant.inputs, u, strict=True)),
-        **plant.constant_values,
-        **dict(plant.parameters),
-    }
-    return np.array([float(e.xreplace(subs)) for e in plant.rhs])
+from adaptrack.robots import load_robot
+from robots._models import PENDULUM, rhs
 
 
 def _same_dynamics(ours, theirs, seed):
@@ -36,7 +18,7 @@ def _same_dynamics(ours, theirs, seed):
     for _ in range(6):
         x = rng.uniform(-2, 2, len(ours.states))
         u = rng.uniform(-5, 5, len(ours.inputs))
-        a, b = _rhs(ours, x, u), _rhs(theirs, x, u)
+        a, b = rhs(ours, x, u), rhs(theirs, x, u)
         # the same expressions in other forms: rounding of a few dozen operations
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10)
 

@@ -5,7 +5,8 @@ robot file or a bundled name (:func:`load_robot`), or from :class:`Joint` and
 :class:`Link` values. It gives M(q), C(q, qd) (Christoffel), g(q), the
 regressor over the base inertial parameters and the Slotine-Li regressor,
 symbolically and compiled (:meth:`Manipulator.compile`), and the
-flexible-joint plant (6.3.1)-(6.3.3) (:meth:`Manipulator.with_flexible_joints`).
+flexible-joint plant (6.3.1)-(6.3.3) (:meth:`Manipulator.with_flexible_joints`)
+and the DC-motor-driven plant (8.3.1) (:meth:`Manipulator.with_dc_motors`).
 See ``docs/robots.md``.
 """
 
@@ -21,6 +22,7 @@ from ._files import parse_robot as parse_robot
 from ._flexible import flexible_joint_plant as flexible_joint_plant
 from ._manipulator import DEFAULT_GRAVITY as DEFAULT_GRAVITY
 from ._manipulator import Manipulator as Manipulator
+from ._motors import dc_motor_plant as dc_motor_plant
 from ._urdf import from_urdf as from_urdf
 
 __all__ = [
@@ -32,6 +34,7 @@ __all__ = [
     "Link",
     "Manipulator",
     "bundled_robots",
+    "dc_motor_plant",
     "flexible_joint_plant",
     "from_urdf",
     "load_robot",

@@ -31,12 +31,64 @@ if TYPE_CHECKING:
     from ..model import Plant
     from ._manipulator import Manipulator
 
-__all__ = ["MAX_FLEXIBLE_JOINTS", "flexible_joint_plant"]
+__all__ = [
+    "MAX_FLEXIBLE_JOINTS",
+    "diagonal",
+    "flexible_joint_plant",
+    "rigid_terms",
+    "solve",
+    "split_unknown",
+]
 
 MAX_FLEXIBLE_JOINTS = 4
 
 
-def _diagonal(
+def rigid_terms(
+    robot: Manipulator, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]
+) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+    """``(M(q), C(q, dq) dq, g(q))`` in the base parameter symbols, from the regressor."""
+    n = robot.n
+    theta = sp.Matrix(robot.base_parameters.symbols)
+    y = robot.regressor()  # Y(q, qd, qdd) over the base parameters
+    rename = dict(zip(robot.q, q, strict=True))
+
+    def at(qd: Sequence[sp.Expr], qdd: Sequence[sp.Expr]) -> sp.Matrix:
+        subs = {**dict(zip(robot.qd, qd, strict=True)), **dict(zip(robot.qdd, qdd, strict=True))}
+        return sp.Matrix(y.xreplace(subs).xreplace(rename)) * theta
+
+    zero = [sp.S.Zero] * n
+    g = at(zero, zero)
+    cqd = at(dq, zero) - g
+    cols = [at(zero, [sp.S.One if k == j else sp.S.Zero for k in range(n)]) - g for j in range(n)]
+    mass = sp.Matrix.hstack(*cols).applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
+    return mass, cqd, g
+
+
+def solve(mass: sp.Matrix, rhs: sp.Matrix) -> list[sp.Expr]:
+    """``mass^-1 rhs`` with the adjugate (a common denominator det(mass))."""
+    if mass.rows == 1:
+        return [rhs[0] / mass[0, 0]]
+    det = sp.trigsimp(sp.expand(mass.det()))
+    return [sp.expand(e) / det for e in mass.adjugate() * rhs]
+
+
+def split_unknown(
+    constants: list[tuple[sp.Symbol, float]], unknown: Sequence[str], where: str
+) -> tuple[list[tuple[sp.Symbol, float]], list[tuple[sp.Symbol, float]]]:
+    """``(parameters, constants)``: the constants named in ``unknown`` become parameters."""
+    known = {str(s) for s, _ in constants}
+    missing = [x for x in unknown if x not in known]
+    if missing:
+        raise ModelError(
+            f"unknown names {', '.join(missing)} are not constants of the plant "
+            f"(constants: {', '.join(sorted(known))})",
+            model=where,
+        )
+    parameters = [(s, v) for s, v in constants if str(s) in unknown]
+    return parameters, [(s, v) for s, v in constants if str(s) not in unknown]
+
+
+def diagonal(
     value: float | Sequence[float], n: int, stem: str, problems: list[str]
 ) -> tuple[list[sp.Symbol], list[tuple[sp.Symbol, float]]]:
     """One constant ``stem`` for a scalar, ``stem1 .. stemn`` for a sequence."""
@@ -116,48 +168,23 @@ def flexible_joint_plant(
             f"flexible-joint plants are built symbolically for at most {MAX_FLEXIBLE_JOINTS} "
             f"joints; got {n}"
         )
-    k_syms, k_consts = _diagonal(K, n, "k", problems)
-    j_syms, j_consts = _diagonal(Jm, n, "jm", problems)
+    k_syms, k_consts = diagonal(K, n, "k", problems)
+    j_syms, j_consts = diagonal(Jm, n, "jm", problems)
     if problems:
         raise ModelError(problems, model=name or robot.name)
     base = robot.base_parameters
-    theta = sp.Matrix(base.symbols)
     q = [sp.Symbol(f"q{i + 1}", real=True) for i in range(n)]
     dq = [sp.Symbol(f"dq{i + 1}", real=True) for i in range(n)]
     qm = [sp.Symbol(f"qm{i + 1}", real=True) for i in range(n)]
     dqm = [sp.Symbol(f"dqm{i + 1}", real=True) for i in range(n)]
     u = [sp.Symbol(f"u{i + 1}", real=True) for i in range(n)]
-    y = robot.regressor()  # Y(q, qd, qdd) over the base parameters
-    rename = dict(zip(robot.q, q, strict=True))
-
-    def at(qd: Sequence[sp.Expr], qdd: Sequence[sp.Expr]) -> sp.Matrix:
-        subs = {**dict(zip(robot.qd, qd, strict=True)), **dict(zip(robot.qdd, qdd, strict=True))}
-        return sp.Matrix(y.xreplace(subs).xreplace(rename)) * theta
-
-    zero = [sp.S.Zero] * n
-    g = at(zero, zero)
-    cqd = at(dq, zero) - g
-    cols = [at(zero, [sp.S.One if k == j else sp.S.Zero for k in range(n)]) - g for j in range(n)]
-    mass = sp.Matrix.hstack(*cols).applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
+    mass, cqd, g = rigid_terms(robot, q, dq)
     spring = sp.Matrix([k_syms[i] * (q[i] - qm[i]) for i in range(n)])
     w = -(cqd + g + spring).applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
-    if n == 1:
-        acc = [w[0] / mass[0, 0]]
-    else:
-        det = sp.trigsimp(sp.expand(mass.det()))
-        acc = [sp.expand(e) / det for e in mass.adjugate() * w]
+    acc = solve(mass, w)
     motor = [(k_syms[i] * (q[i] - qm[i]) + u[i]) / j_syms[i] for i in range(n)]
     constants = [*zip(base.symbols, base.values, strict=True), *k_consts, *j_consts]
-    known = {str(s) for s, _ in constants}
-    missing = [x for x in unknown if x not in known]
-    if missing:
-        raise ModelError(
-            f"unknown names {', '.join(missing)} are not constants of the plant "
-            f"(constants: {', '.join(sorted(known))})",
-            model=name or robot.name,
-        )
-    parameters = [(s, v) for s, v in constants if str(s) in unknown]
-    constants = [(s, v) for s, v in constants if str(s) not in unknown]
+    parameters, constants = split_unknown(constants, unknown, name or robot.name)
     return Plant(
         name=name or f"{robot.name}_flexible",
         states=(*q, *dq, *qm, *dqm),

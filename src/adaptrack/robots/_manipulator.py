@@ -303,6 +303,28 @@ class Manipulator:
 
         return flexible_joint_plant(self, K, Jm, unknown=unknown, name=name)
 
+    def with_dc_motors(
+        self,
+        *,
+        Jm: float | Sequence[float],
+        Bm: float | Sequence[float],
+        Kb: float | Sequence[float],
+        Km: float | Sequence[float],
+        R: float | Sequence[float],
+        r: float | Sequence[float],
+        unknown: Sequence[str] = (),
+        name: str | None = None,
+    ) -> Plant:
+        """The manipulator driven by DC motors through rigid gears (8.3.1) as a Plant.
+
+        See :func:`adaptrack.robots.dc_motor_plant`.
+        """
+        from ._motors import dc_motor_plant
+
+        return dc_motor_plant(
+            self, Jm=Jm, Bm=Bm, Kb=Kb, Km=Km, R=R, r=r, unknown=unknown, name=name
+        )
+
     def __repr__(self) -> str:
         kinds = "".join("R" if j.kind == "revolute" else "P" for j in self.joints)
         return f"Manipulator({self.name!r}: {self.n} joints {kinds}, gravity={list(self.gravity)})"
