@@ -76,7 +76,11 @@ class Dynamics:
     def kernel(self, name: str) -> Callable[..., np.ndarray]:
         """The compiled function of program ``name`` (float64 arrays in, 2-D array out).
 
-        See :meth:`Manipulator.program` for the names and their inputs.
+        Parameters
+        ----------
+        name
+            A program name; see :meth:`Manipulator.program` for the names and
+            their inputs.
         """
         return self._module(name).kernel  # type: ignore[no-any-return]
 
@@ -99,42 +103,120 @@ class Dynamics:
         return arr
 
     def tau(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
-        """``M(q) qdd + C(q, qd) qd + g(q)``."""
+        """``M(q) qdd + C(q, qd) qd + g(q)``.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        qd
+            Joint velocities (n numbers).
+        qdd
+            Joint accelerations (n numbers).
+        """
         out = self.kernel("tau")(self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd"))
         return out[:, 0]
 
     def mass_matrix(self, q: Any) -> np.ndarray:
-        """``M(q)``."""
+        """``M(q)``.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        """
         return self.kernel("M")(self._vec(q, "q"))
 
     def coriolis(self, q: Any, qd: Any) -> np.ndarray:
-        """``C(q, qd) qd``."""
+        """``C(q, qd) qd``.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        qd
+            Joint velocities (n numbers).
+        """
         return self.kernel("Cqd")(self._vec(q, "q"), self._vec(qd, "qd"))[:, 0]
 
     def coriolis_matrix(self, q: Any, qd: Any) -> np.ndarray:
-        """The Christoffel ``C(q, qd)``."""
+        """The Christoffel ``C(q, qd)``.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        qd
+            Joint velocities (n numbers).
+        """
         return self.kernel("C")(self._vec(q, "q"), self._vec(qd, "qd"))
 
     def gravity(self, q: Any) -> np.ndarray:
-        """``g(q)``."""
+        """``g(q)``.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        """
         return self.kernel("g")(self._vec(q, "q"))[:, 0]
 
     def regressor(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
-        """``Y(q, qd, qdd)`` over the base parameters (n x r)."""
+        """``Y(q, qd, qdd)`` over the base parameters (n x r).
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        qd
+            Joint velocities (n numbers).
+        qdd
+            Joint accelerations (n numbers).
+        """
         return self.kernel("Y")(self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd"))
 
     def standard_regressor(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
-        """``Y(q, qd, qdd)`` over the 10 n standard parameters."""
+        """``Y(q, qd, qdd)`` over the 10 n standard parameters.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        qd
+            Joint velocities (n numbers).
+        qdd
+            Joint accelerations (n numbers).
+        """
         return self.kernel("Y_standard")(
             self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd")
         )
 
     def slotine_li_regressor(self, q: Any, qd: Any, qr_d: Any, qr_dd: Any) -> np.ndarray:
-        """``Y(q, qd, qr', qr'')`` with ``Y theta = M qr'' + C(q, qd) qr' + g``."""
+        """``Y(q, qd, qr', qr'')`` with ``Y theta = M qr'' + C(q, qd) qr' + g``.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        qd
+            Joint velocities (n numbers).
+        qr_d
+            Reference velocity qr' (n numbers).
+        qr_dd
+            Reference acceleration qr'' (n numbers).
+        """
         return self.kernel("Y_slotine_li")(
             self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qr_d, "qr'"), self._vec(qr_dd, "qr''")
         )
 
     def mass_matrix_derivative(self, q: Any, qd: Any) -> np.ndarray:
-        """``Mdot = sum_k dM/dq_k qd_k`` (the symbolic time derivative, compiled)."""
+        """``Mdot = sum_k dM/dq_k qd_k`` (the symbolic time derivative, compiled).
+
+        Parameters
+        ----------
+        q
+            Joint positions (n numbers).
+        qd
+            Joint velocities (n numbers).
+        """
         return self.kernel("Mdot")(self._vec(q, "q"), self._vec(qd, "qd"))

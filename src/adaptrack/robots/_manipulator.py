@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import sympy as sp
 
-from .._errors import ModelError
+from .._errors import ModelError, ProblemsError
 from ._base import BaseParameters, base_parameters
 from ._chain import PARAMETER_NAMES, Joint, Link, standard_parameters
 from ._program import Program, compile_program
@@ -184,9 +184,21 @@ class Manipulator:
         Names: ``tau`` (inputs q, qd, qdd), ``M`` (q), ``Cqd`` (q, qd), ``C``
         (q, qd), ``g`` (q), ``Y`` and ``Y_standard`` (q, qd, qdd),
         ``Y_slotine_li`` (q, qd, qr', qr''), ``Mdot`` (q, qd).
+
+        Parameters
+        ----------
+        name
+            One of :data:`PROGRAMS`.
+
+        Raises
+        ------
+        ProblemsError
+            For an unknown name.
         """
         if name not in PROGRAMS:
-            raise ValueError(f"unknown program {name!r}; expected one of {', '.join(PROGRAMS)}")
+            raise ProblemsError(
+                f"unknown program {name!r}; expected one of {', '.join(PROGRAMS)}", where=self.name
+            )
         cache = self._programs
         if name not in cache:
             p = self._passes
@@ -231,9 +243,8 @@ class Manipulator:
         return base_parameters(fn, self.n, self.standard_names, self.standard_symbols, values)
 
     # ------------------------------------------------------------------ symbolic
-    # The symbolic forms expand the straight-line programs (practical for small n;
-    # numbers come from :meth:`compile`). ``simplify`` applies expand + trigsimp to
-    # each entry; every method below takes it.
+    # The symbolic forms expand the straight-line programs: practical for small n;
+    # numbers for any n come from :meth:`compile`.
     def _expanded(self, name: str, simplify: bool) -> sp.ImmutableMatrix:
         m = self.program(name).expand()
         if simplify:
@@ -241,23 +252,53 @@ class Manipulator:
         return sp.ImmutableMatrix(m)
 
     def mass_matrix(self, *, simplify: bool = True) -> sp.ImmutableMatrix:
-        """``M(q)`` (n x n), expanded (practical for small n; use :meth:`compile` for numbers)."""
+        """``M(q)`` (n x n), expanded (practical for small n; use :meth:`compile` for numbers).
+
+        Parameters
+        ----------
+        simplify
+            Expand and ``trigsimp`` each entry (default); False gives the raw expansion.
+        """
         return self._expanded("M", simplify)
 
     def coriolis_matrix(self, *, simplify: bool = True) -> sp.ImmutableMatrix:
-        """``C(q, qd)`` of the Christoffel symbols (n x n), expanded."""
+        """``C(q, qd)`` of the Christoffel symbols (n x n), expanded.
+
+        Parameters
+        ----------
+        simplify
+            Expand and ``trigsimp`` each entry (default); False gives the raw expansion.
+        """
         return self._expanded("C", simplify)
 
     def coriolis_torque(self, *, simplify: bool = True) -> sp.ImmutableMatrix:
-        """``C(q, qd) qd`` (n x 1), expanded."""
+        """``C(q, qd) qd`` (n x 1), expanded.
+
+        Parameters
+        ----------
+        simplify
+            Expand and ``trigsimp`` each entry (default); False gives the raw expansion.
+        """
         return self._expanded("Cqd", simplify)
 
     def gravity_torque(self, *, simplify: bool = True) -> sp.ImmutableMatrix:
-        """``g(q)`` (n x 1), expanded."""
+        """``g(q)`` (n x 1), expanded.
+
+        Parameters
+        ----------
+        simplify
+            Expand and ``trigsimp`` each entry (default); False gives the raw expansion.
+        """
         return self._expanded("g", simplify)
 
     def torque(self, *, simplify: bool = True) -> sp.ImmutableMatrix:
-        """``M(q) qdd + C(q, qd) qd + g(q)`` (n x 1), expanded."""
+        """``M(q) qdd + C(q, qd) qd + g(q)`` (n x 1), expanded.
+
+        Parameters
+        ----------
+        simplify
+            Expand and ``trigsimp`` each entry (default); False gives the raw expansion.
+        """
         return self._expanded("tau", simplify)
 
     def regressor(self, *, simplify: bool = True) -> sp.ImmutableMatrix:
@@ -265,11 +306,22 @@ class Manipulator:
 
         ``Y theta_b = M qdd + C qd + g`` with ``theta_b`` the values of
         :attr:`base_parameters`.
+
+        Parameters
+        ----------
+        simplify
+            Expand and ``trigsimp`` each entry (default); False gives the raw expansion.
         """
         return self._expanded("Y", simplify)
 
     def slotine_li_regressor(self, *, simplify: bool = True) -> sp.ImmutableMatrix:
-        """``Y(q, qd, qr', qr'')`` with ``Y theta_b = M qr'' + C(q, qd) qr' + g`` (n x r)."""
+        """``Y(q, qd, qr', qr'')`` with ``Y theta_b = M qr'' + C(q, qd) qr' + g`` (n x r).
+
+        Parameters
+        ----------
+        simplify
+            Expand and ``trigsimp`` each entry (default); False gives the raw expansion.
+        """
         return self._expanded("Y_slotine_li", simplify)
 
     # ------------------------------------------------------------------ numeric
@@ -297,7 +349,18 @@ class Manipulator:
     ) -> Plant:
         """The flexible-joint robot (6.3.1)-(6.3.3) as a :class:`~adaptrack.Plant`.
 
-        See :func:`adaptrack.robots.flexible_joint_plant`.
+        Parameters
+        ----------
+        K
+            Joint stiffness: one number (K = K0 I) or one per joint.
+        Jm
+            Motor inertia: one number or one per joint.
+        unknown
+            Constants to make unknown parameters of the plant.
+        name
+            Plant name (default ``<robot>_flexible``).
+
+        See :func:`adaptrack.robots.flexible_joint_plant` for the model and the errors.
         """
         from ._flexible import flexible_joint_plant
 
@@ -317,7 +380,17 @@ class Manipulator:
     ) -> Plant:
         """The manipulator driven by DC motors through rigid gears (8.3.1) as a Plant.
 
-        See :func:`adaptrack.robots.dc_motor_plant`.
+        Parameters
+        ----------
+        Jm, Bm, Kb, Km, R, r
+            Rotor inertia, shaft friction, back-EMF constant, torque constant,
+            armature resistance and gear ratio: one number each or one per joint.
+        unknown
+            Constants to make unknown parameters of the plant.
+        name
+            Plant name (default ``<robot>_dc``).
+
+        See :func:`adaptrack.robots.dc_motor_plant` for the model and the errors.
         """
         from ._motors import dc_motor_plant
 

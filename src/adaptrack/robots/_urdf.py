@@ -187,13 +187,12 @@ def from_urdf(
     for lname, owner, rot, off in order:
         if owner >= 0:
             bodies[owner] = merge(bodies[owner], _inertial(links[lname]), rot, off)
-    # a serial path visits the joints in order; names keep the file's link names
-    index = {j.name: i for i, j in enumerate(joints)}
-    perm = [index[j.name] for j in path_joints]
+    # each joint of the path is reached only below the one before it, so the
+    # depth-first walk found them in chain order
     return Manipulator(
         name=name or robot.name or p.stem,
-        joints=tuple(joints[i] for i in perm),
-        links=tuple(bodies[i] for i in perm),
+        joints=tuple(joints),
+        links=tuple(bodies),
         gravity=gravity,
         title=f"{robot.name} (from {p.name})",
     )
