@@ -111,3 +111,13 @@ def test_fixed_links_are_merged_into_their_parent():
     # link3 carries the 0.4 kg sensor, link6 the 0.6 kg tool (masses from the file)
     masses = [float(link.mass) for link in robot.links]
     np.testing.assert_allclose(masses, [3.7, 8.4, 2.3 + 0.4, 1.22, 1.09, 0.25 + 0.6], rtol=1e-14)
+
+
+def test_gravity_is_an_option():
+    """g(q) is linear in the gravity vector: reversing it flips g and leaves M alone."""
+    down = from_urdf(DATA / "rpr.urdf").compile(backend="python")
+    up = from_urdf(DATA / "rpr.urdf", gravity=(0, 0, 9.81)).compile(backend="python")
+    q = np.array([0.3, 0.1, -0.7])
+    np.testing.assert_allclose(up.gravity(q), -down.gravity(q), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(up.mass_matrix(q), down.mass_matrix(q), rtol=1e-13)
+    assert np.abs(down.gravity(q)).max() > 1.0
