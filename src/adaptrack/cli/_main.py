@@ -47,6 +47,7 @@ from typing import Any, NoReturn
 
 from .._errors import AdaptrackError, one_line
 from .._version import __version__
+from . import _robot
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
 _FORMATS = ("text", "markdown", "json", "latex")
@@ -94,6 +95,7 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("reproduce", help="write the thesis reproduction report")
     _out_options(r, "output folder")
+    _robot.add_parser(sub)
     return p
 
 
@@ -351,6 +353,7 @@ def _main(argv: Sequence[str] | None) -> int:
         "run": _run,
         "compare": _compare,
         "reproduce": _reproduce,
+        "robot": _robot.run,
     }
     handler = handlers[args.command]
     try:
