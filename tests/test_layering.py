@@ -18,6 +18,7 @@ LAYERS = [
     "sim",
     "analysis",
     "robots",
+    "decentralized",
     "scenarios",
     "report",
     "cli",

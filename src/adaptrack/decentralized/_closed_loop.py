@@ -1,0 +1,124 @@
+"""The closed loop of a decentralized design as a compact right-hand side.
+
+``x' = blockdiag(A_i + B_i k_i) x + H(x, t)`` (8.2.4) with (8.2.3): the local part is a sparse
+block-diagonal matrix (constant subsystems) or one small product per subsystem (time-varying
+ones); the interconnection is one lambdified vector of the additive terms of every ``H_i``,
+each term scattered to its state and scaled by the structural gains ``e_ij`` of the
+subsystems it involves. Nothing of size ``n x n`` is ever dense.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sps
+import sympy as sp
+
+from ._design import DecentralizedDesign
+
+__all__ = ["ClosedLoop", "closed_loop"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ClosedLoop:
+    """The compiled closed loop of a design.
+
+    Attributes
+    ----------
+    n
+        Total number of states.
+    pairs
+        The ordered interconnection pairs ``(i, j)``, ``j != i``, whose gains ``e_ij`` the
+        structural perturbations scale.
+    """
+
+    n: int
+    pairs: tuple[tuple[int, int], ...]
+    _local: Callable[[float, np.ndarray], np.ndarray]
+    _terms: Callable[[np.ndarray, float], list]
+    _target: np.ndarray
+    _involved: tuple[tuple[int, ...], ...]
+
+    def rhs(self, gains: np.ndarray | None = None) -> Callable[[float, np.ndarray], np.ndarray]:
+        """The right-hand side ``f(t, x)`` with interconnection gains ``e`` (one per pair).
+
+        Parameters
+        ----------
+        gains
+            ``e_ij`` in ``[0, 1]`` in the order of :attr:`pairs` (default all 1: nominal).
+        """
+        e = np.ones(len(self.pairs)) if gains is None else np.asarray(gains, dtype=float)
+        scale = np.array([np.prod(e[list(k)]) if k else 1.0 for k in self._involved])
+        target, terms, local, n = self._target, self._terms, self._local, self.n
+        if not len(target):
+            return local
+
+        def f(t: float, x: np.ndarray) -> np.ndarray:
+            values = np.asarray(terms(x, t), dtype=float)
+            return local(t, x) + np.bincount(target, weights=scale * values, minlength=n)
+
+        return f
+
+
+def closed_loop(design: DecentralizedDesign) -> ClosedLoop:
+    """Compile the closed loop ``x' = (A + B K) x + F(y, t)`` (8.2.4) of a design.
+
+    Parameters
+    ----------
+    design
+        The decentralized design.
+    """
+    system = design.system
+    off = system.offsets
+    n = off[-1]
+    constant = [
+        k
+        for k, g in enumerate(design.local)
+        if g.riccati is None and system.time not in system.subsystems[k].A.free_symbols
+    ]
+    varying = [k for k in range(system.n_subsystems) if k not in constant]
+    blocks = [np.zeros((s.n_states, s.n_states)) for s in system.subsystems]
+    for k in constant:
+        g = design.local[k]
+        blocks[k] = g.A + g.B @ g.K
+    M = sps.block_diag(blocks, format="csr") if blocks else sps.csr_matrix((n, n))
+    tv = []
+    for k in varying:
+        s, g = system.subsystems[k], design.local[k]
+        A = sp.lambdify(system.time, s.A, modules="numpy")
+        B = sp.lambdify(system.time, s.g, modules="numpy")
+        tv.append((off[k], off[k + 1], A, B, g))
+
+    def local(t: float, x: np.ndarray) -> np.ndarray:
+        out = M @ x
+        for a, b, A, B, g in tv:
+            Bt = np.asarray(B(t), dtype=float)
+            Kt = -0.5 * g.rho * Bt.T @ g.P_at(t)
+            out[a:b] += (np.asarray(A(t), dtype=float) + Bt @ Kt) @ x[a:b]
+        return out
+
+    owner = {x: j for j, s in enumerate(system.subsystems) for x in s.states}
+    pair_index: dict[tuple[int, int], int] = {}
+    terms, target, involved = [], [], []
+    for i, H in enumerate(system.coupling_in_states):
+        for r in range(H.rows):
+            for term in sp.Add.make_args(H[r]):
+                if term == 0:
+                    continue
+                js = sorted({owner[v] for v in term.free_symbols if v in owner} - {i})
+                for j in js:
+                    pair_index.setdefault((i, j), len(pair_index))
+                terms.append(term)
+                target.append(off[i] + r)
+                involved.append(tuple(pair_index[(i, j)] for j in js))
+    f = sp.lambdify([system.states, system.time], terms, modules="numpy", cse=True)
+    return ClosedLoop(
+        n=n,
+        pairs=tuple(pair_index),
+        _local=local,
+        _terms=f,
+        _target=np.asarray(target, dtype=np.intp),
+        _involved=tuple(involved),
+    )
