@@ -180,6 +180,7 @@ def interconnection_bounds(
     method = [["none"] * n for _ in range(n)]
     checks = []
     outs = [[sp.Symbol(y, real=True) for y in s.output_names] for s in system.subsystems]
+    names = [s.name for s in system.subsystems]
     states = [set(s.states) for s in system.subsystems]
     for i, hi in enumerate(h):
         name = system.subsystems[i].name
@@ -252,7 +253,8 @@ def interconnection_bounds(
                     name="bounds",
                     subsystem=name,
                     verdict="estimate",
-                    reason=f"h_i mixes subsystems {sorted(variables)}: linear growth (8.2.19) "
+                    reason=f"h_i mixes subsystems {[names[j] for j in sorted(variables)]}: "
+                    f"linear growth (8.2.19) "
                     f"L_i = {L:.4g} on the ball of radius {system.region:g}, used as xi_ij",
                 )
             )
