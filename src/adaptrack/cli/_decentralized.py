@@ -107,8 +107,8 @@ def _text(data: dict) -> str:
             f"theta = {s['theta']:.6g}  delta = {s['delta']:.6g}"
         )
         lines.append(f"    P = {_matrix(s['P'])}")
+    lines += [""] + [f"h_{m['subsystem']} = {m['h']}" for m in data["matching"]]
     lines += [
-        "",
         f"xi (8.2.10) = {_matrix(data['xi'])}",
         f"certified bound: {data['bound']}"
         + (f" on [0, {data['horizon']:g}]" if data["horizon"] is not None else ""),

@@ -182,6 +182,8 @@ def interconnection_bounds(
     outs = [[sp.Symbol(y, real=True) for y in s.output_names] for s in system.subsystems]
     names = [s.name for s in system.subsystems]
     states = [set(s.states) for s in system.subsystems]
+    # which subsystem a state or output symbol belongs to (one pass, not N per h_i)
+    owner = {v: j for j, s in enumerate(system.subsystems) for v in (*s.states, *outs[j])}
     for i, hi in enumerate(h):
         name = system.subsystems[i].name
         if hi is None:
@@ -198,7 +200,7 @@ def interconnection_bounds(
         hi = sp.Matrix(hi)
         used = hi.free_symbols
         variables: dict[int, tuple[sp.Symbol, ...]] = {}
-        for j in range(n):
+        for j in sorted({owner[v] for v in used if v in owner}):
             if used & states[j]:
                 sub = {y: system.output_map[y] for y in outs[j]}
                 hi = hi.xreplace(sub)
@@ -218,12 +220,12 @@ def interconnection_bounds(
                 )
             )
             continue
-        owner = {v: j for j, vs in variables.items() for v in vs}
+        var_owner = {v: j for j, vs in variables.items() for v in vs}
         parts: dict[int, list[list[sp.Expr]]] = {j: [[] for _ in range(hi.rows)] for j in variables}
         mixed, free = False, False
         for r in range(hi.rows):
             for term in sp.Add.make_args(hi[r]):
-                js = {owner[v] for v in term.free_symbols if v in owner}
+                js = {var_owner[v] for v in term.free_symbols if v in var_owner}
                 if not js and term != 0:
                     free = True
                 elif len(js) > 1:

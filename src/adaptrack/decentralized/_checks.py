@@ -64,7 +64,7 @@ def matched_interconnections(
     hs, checks = [], []
     for s in system.subsystems:
         H = sp.Matrix(s.coupling)
-        if H.is_zero_matrix:
+        if all(e == 0 for e in H):
             hs.append(sp.ImmutableMatrix.zeros(s.n_inputs, 1))
             checks.append(
                 Check(
@@ -76,9 +76,11 @@ def matched_interconnections(
             )
             continue
         B = sp.Matrix(s.g)
-        gram = B.T * B
-        det = gram.det()
-        if _is_zero(det):
+        if B.cols == 1:  # one input: plain sums, much cheaper than SymPy's matrix algebra
+            gram = sp.Matrix([[sp.Add(*(b * b for b in B))]])
+        else:
+            gram = B.T * B
+        if _is_zero(gram.det()):
             hs.append(None)
             checks.append(
                 Check(
@@ -89,12 +91,14 @@ def matched_interconnections(
                 )
             )
             continue
-        h = (
-            sp.ImmutableMatrix(gram.inv() * B.T * H)
-            if gram.shape != (1, 1)
-            else (sp.ImmutableMatrix(B.T * H / gram[0, 0]))
-        )
-        residual = H - B * h
+        if B.cols == 1:
+            h = sp.ImmutableMatrix(
+                [sp.Add(*(b * e for b, e in zip(B, H, strict=True))) / gram[0, 0]]
+            )
+            residual = sp.Matrix([e if b == 0 else e - b * h[0] for b, e in zip(B, H, strict=True)])
+        else:
+            h = sp.ImmutableMatrix(gram.inv() * B.T * H)
+            residual = H - B * h
         bad = [k for k in range(residual.rows) if not _is_zero(residual[k])]
         if bad:
             hs.append(None)
@@ -115,7 +119,7 @@ def matched_interconnections(
                 name="matching",
                 subsystem=s.name,
                 verdict="holds",
-                reason=f"H_i = B_i h_i with h_i = {list(h)}",
+                reason="H_i lies in the range of B_i (h_i = (B_i^T B_i)^-1 B_i^T H_i)",
             )
         )
     return tuple(hs), tuple(checks)

@@ -32,10 +32,13 @@ class ClosedLoop:
     pairs
         The ordered interconnection pairs ``(i, j)``, ``j != i``, whose gains ``e_ij`` the
         structural perturbations scale.
+    time_varying
+        True when a local loop is time-varying (then :meth:`rhs` takes one time at a time).
     """
 
     n: int
     pairs: tuple[tuple[int, int], ...]
+    time_varying: bool
     _local: Callable[[float, np.ndarray], np.ndarray]
     _terms: Callable[[np.ndarray, float], list]
     _target: np.ndarray
@@ -44,6 +47,9 @@ class ClosedLoop:
     def rhs(self, gains: np.ndarray | None = None) -> Callable[[float, np.ndarray], np.ndarray]:
         """The right-hand side ``f(t, x)`` with interconnection gains ``e`` (one per pair).
 
+        ``x`` is one state (length ``n``) or, when no local loop is time-varying, a batch of
+        states as columns (``n x k``) with ``t`` a scalar or ``k`` times.
+
         Parameters
         ----------
         gains
@@ -51,13 +57,21 @@ class ClosedLoop:
         """
         e = np.ones(len(self.pairs)) if gains is None else np.asarray(gains, dtype=float)
         scale = np.array([np.prod(e[list(k)]) if k else 1.0 for k in self._involved])
-        target, terms, local, n = self._target, self._terms, self._local, self.n
-        if not len(target):
+        terms, local, m = self._terms, self._local, len(self._target)
+        if not m:
             return local
+        # one sparse scatter of the scaled terms onto their states: no dense n x n anywhere
+        scatter = sps.csr_matrix((scale, (self._target, np.arange(m))), shape=(self.n, m))
 
         def f(t: float, x: np.ndarray) -> np.ndarray:
-            values = np.asarray(terms(x, t), dtype=float)
-            return local(t, x) + np.bincount(target, weights=scale * values, minlength=n)
+            values = terms(x, t)
+            if x.ndim == 1:
+                vals = np.asarray(values, dtype=float)
+            else:
+                vals = np.empty((m, x.shape[1]))
+                for k, v in enumerate(values):
+                    vals[k] = v
+            return local(t, x) + scatter @ vals
 
         return f
 
@@ -117,6 +131,7 @@ def closed_loop(design: DecentralizedDesign) -> ClosedLoop:
     return ClosedLoop(
         n=n,
         pairs=tuple(pair_index),
+        time_varying=bool(tv),
         _local=local,
         _terms=f,
         _target=np.asarray(target, dtype=np.intp),

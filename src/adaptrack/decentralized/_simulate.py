@@ -13,6 +13,7 @@ import time as _time
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sps
 from scipy.integrate import solve_ivp
 
 from .._errors import ModelError
@@ -156,18 +157,7 @@ def simulate_decentralized(
     else:
         status, reason = "ok", "reached t_end"
     t, X = sol.t, sol.y.T
-    off = design.system.offsets
-    V = np.empty(len(t))
-    V_dot = np.empty(len(t))
-    for k, (tk, xk) in enumerate(zip(t, X, strict=True)):
-        dx = f(tk, xk)
-        v = vd = 0.0
-        for i, g in enumerate(design.local):
-            xi, di = xk[off[i] : off[i + 1]], dx[off[i] : off[i + 1]]
-            P = g.P_at(tk)
-            v += xi @ P @ xi
-            vd += 2 * xi @ P @ di + xi @ g.P_dot(tk) @ xi
-        V[k], V_dot[k] = v, vd
+    V, V_dot = _lyapunov(design, loop, f, t, X)
     norm = np.linalg.norm(X, axis=1)
     envelope = design.envelope(t, float(norm[0])) if len(t) else np.empty(0)
     live = V > 0
@@ -195,3 +185,27 @@ def simulate_decentralized(
         envelope_ok=bool(np.all(norm <= envelope * (1 + LYAPUNOV_SLACK) + 1e-300)),
         seconds=seconds,
     )
+
+
+def _lyapunov(design, loop, f, t: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``V = x^T P x`` and ``V' = 2 x^T P x' + x^T P' x`` at the output times (8.2.13)."""
+    if not len(t):
+        return np.empty(0), np.empty(0)
+    if not loop.time_varying and not any(g.riccati is not None for g in design.local):
+        # constant P: one sparse block-diagonal matrix and one batched right-hand side
+        P = sps.block_diag([g.P for g in design.local], format="csr")
+        dX = f(t, X.T).T
+        PX = (P @ X.T).T
+        return np.einsum("ij,ij->i", X, PX), 2 * np.einsum("ij,ij->i", dX, PX)
+    off = design.system.offsets
+    V, V_dot = np.empty(len(t)), np.empty(len(t))
+    for k, (tk, xk) in enumerate(zip(t, X, strict=True)):
+        dx = f(tk, xk)
+        v = vd = 0.0
+        for i, g in enumerate(design.local):
+            xi, di = xk[off[i] : off[i + 1]], dx[off[i] : off[i + 1]]
+            P = g.P_at(tk)
+            v += xi @ P @ xi
+            vd += 2 * xi @ P @ di + xi @ g.P_dot(tk) @ xi
+        V[k], V_dot[k] = v, vd
+    return V, V_dot

@@ -54,6 +54,12 @@ def _as_exprs(value: Iterable[Any], what: str, problems: list[str]) -> tuple[sp.
     return tuple(out)
 
 
+def _jacobian(exprs: Iterable[sp.Expr], symbols: tuple[sp.Symbol, ...]) -> sp.ImmutableMatrix:
+    # entry by entry: about three times faster than Matrix.jacobian on these small blocks,
+    # which matters for designs of a thousand subsystems
+    return Matrix([[e.diff(v) for v in symbols] for e in exprs])
+
+
 @dataclass(frozen=True, kw_only=True)
 class Subsystem:
     """One subsystem ``S_i`` of (8.2.1) / (8.4.1), with its interconnection ``H_i``.
@@ -120,6 +126,89 @@ class Subsystem:
         if problems:
             raise ModelError(problems, model=getattr(self, "name", None) or None)
 
+    @classmethod
+    def linear(
+        cls,
+        *,
+        name: str,
+        A: Any,
+        B: Any,
+        C: Any,
+        coupling: Iterable[Any] = (),
+        states: Iterable[Any] | None = None,
+        inputs: Iterable[Any] | None = None,
+        output_names: Iterable[str] | None = None,
+    ) -> Subsystem:
+        """The linear form (8.2.1) from its matrices ``A_i(t)``, ``B_i(t)``, ``C_i(t)``.
+
+        The matrices are kept as given (nothing is differentiated back out of the dynamics),
+        which keeps the set-up of a thousand subsystems cheap.
+
+        Parameters
+        ----------
+        name
+            Identifier of the subsystem.
+        A, B, C
+            The matrices (nested lists, NumPy arrays or SymPy matrices; entries numbers or
+            expressions in the time symbol ``t`` only).
+        coupling
+            ``H_i``, one expression per state (default none).
+        states, inputs
+            Symbols or names (default ``<name>_x1, ...`` and ``<name>_u1, ...``).
+        output_names
+            Names of the outputs (default ``<name>_y1, ...``).
+
+        Examples
+        --------
+        >>> s = Subsystem.linear(name="S", A=[[0, 1], [0, 0]], B=[[0], [1]], C=[[1, 0]])
+        >>> s.dynamics, s.is_linear
+        ((S_x2, S_u1), True)
+        """
+        mats = [Matrix(sp.Matrix(m)) for m in (A, B, C)]
+        t = sp.Symbol("t", real=True)  # the default time symbol of InterconnectedSystem
+        mats = [x.xreplace({v: t for v in x.free_symbols if str(v) == "t"}) for x in mats]
+        # floats as their exact rationals: exact, and far cheaper for SymPy's arithmetic
+        mats = [x.applyfunc(lambda e: sp.Rational(float(e)) if e.is_Float else e) for x in mats]
+        n, m, p = mats[0].rows, mats[1].cols, mats[2].rows
+        problems = []
+        if mats[0].shape != (n, n) or mats[1].rows != n or mats[2].cols != n:
+            problems.append(f"A, B, C must be n x n, n x m, p x n; got {[x.shape for x in mats]}")
+        extra = {str(v) for x in mats for v in x.free_symbols} - {"t"}
+        if extra:
+            problems.append(f"A, B, C may depend on t only; found {sorted(extra)}")
+        if problems:
+            raise ModelError(problems, model=name)
+        x = tuple(states) if states is not None else tuple(f"{name}_x{k + 1}" for k in range(n))
+        u = tuple(inputs) if inputs is not None else tuple(f"{name}_u{k + 1}" for k in range(m))
+        ys = (
+            tuple(output_names)
+            if output_names is not None
+            else tuple(f"{name}_y{k + 1}" for k in range(p))
+        )
+        xs = _as_symbols(x, "states", problems)
+        us = _as_symbols(u, "inputs", problems)
+        if problems or len(xs) != n or len(us) != m:
+            problems.append(f"give {n} states and {m} inputs")
+            raise ModelError(problems, model=name)
+        A_, B_, C_ = mats
+        dynamics = tuple(
+            sp.Add(*(A_[i, j] * xs[j] for j in range(n)), *(B_[i, k] * us[k] for k in range(m)))
+            for i in range(n)
+        )
+        outputs = tuple(sp.Add(*(C_[i, j] * xs[j] for j in range(n))) for i in range(p))
+        out = cls(
+            name=name,
+            states=xs,
+            inputs=us,
+            dynamics=dynamics,
+            outputs=outputs,
+            output_names=ys,
+            coupling=tuple(coupling),
+        )
+        # the cached matrices of (8.2.1), consistent with the dynamics by construction
+        out.__dict__.update(A=A_, g=B_, C=C_, is_linear=True)
+        return out
+
     @property
     def n_states(self) -> int:
         return len(self.states)
@@ -131,22 +220,22 @@ class Subsystem:
     @cached_property
     def f(self) -> sp.ImmutableMatrix:
         """Drift ``f_i(x_i, t)`` (``A_i(t) x_i`` in the linear form)."""
-        return Matrix([e.subs({u: 0 for u in self.inputs}) for e in self.dynamics])
+        return Matrix([e.xreplace({u: sp.S.Zero for u in self.inputs}) for e in self.dynamics])
 
     @cached_property
     def g(self) -> sp.ImmutableMatrix:
         """Input matrix ``g_i(x_i, t) = d(dynamics)/du_i`` (``B_i(t)`` in the linear form)."""
-        return Matrix(sp.Matrix(self.dynamics).jacobian(self.inputs))
+        return _jacobian(self.dynamics, self.inputs)
 
     @cached_property
     def A(self) -> sp.ImmutableMatrix:
         """``A_i(t) = df_i/dx_i``: the matrix of (8.2.1) when :attr:`is_linear`."""
-        return Matrix(self.f.jacobian(self.states))
+        return _jacobian(self.f, self.states)
 
     @cached_property
     def C(self) -> sp.ImmutableMatrix:
         """``C_i(t) = dy_i/dx_i``: the matrix of (8.2.1) when :attr:`is_linear`."""
-        return Matrix(sp.Matrix(self.outputs).jacobian(self.states))
+        return _jacobian(self.outputs, self.states)
 
     @cached_property
     def is_linear(self) -> bool:
@@ -154,8 +243,9 @@ class Subsystem:
         x = set(self.states)
         if self.A.free_symbols & x or self.g.free_symbols & x or self.C.free_symbols & x:
             return False
-        zero = {s: 0 for s in self.states}
-        return all(sp.simplify(e.subs(zero)) == 0 for e in (*self.f, *self.outputs))
+        zero = {s: sp.S.Zero for s in self.states}
+        at_zero = (e.xreplace(zero) for e in (*self.f, *self.outputs))
+        return all(e == 0 or sp.simplify(e) == 0 for e in at_zero)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -244,6 +334,7 @@ class InterconnectedSystem:
                 else:
                     seen[label] = f"a name in subsystem {s.name}"
         known = {str(x) for s in self.subsystems for x in s.states} | {str(self.time)}
+        allowed = known | {y for r in self.subsystems for y in r.output_names}
         for s in self.subsystems:
             for e in (*s.dynamics, *s.outputs):
                 extra = {str(v) for v in e.free_symbols} - {str(x) for x in s.states}
@@ -254,7 +345,6 @@ class InterconnectedSystem:
                         f"{self.time}; found {sorted(extra)}"
                     )
                     break
-            allowed = known | {y for r in self.subsystems for y in r.output_names}
             for k, e in enumerate(s.coupling):
                 extra = {str(v) for v in e.free_symbols} - allowed
                 if extra:
