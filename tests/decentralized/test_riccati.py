@@ -13,6 +13,7 @@ from adaptrack.decentralized import (
     design_decentralized,
     riccati_residual,
     solve_algebraic,
+    solve_algebraic_many,
     solve_differential,
 )
 from decentralized._systems import scalar_pair, single
@@ -96,3 +97,15 @@ def test_differential_riccati_satisfies_its_equation_when_time_varying():
     grid = np.linspace(0, 6.0, 61)
     eig = np.array([np.linalg.eigvalsh(sol(t)) for t in grid])
     assert sol.theta <= eig.min() + 1e-12 and sol.delta >= eig.max() - 1e-12
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_batched_solve_agrees_with_scipy(n):
+    rng = np.random.default_rng(n)
+    A = rng.standard_normal((20, n, n))
+    B = rng.standard_normal((20, n, 1))
+    P, residual = solve_algebraic_many(A, B, alpha=0.5, w=4.0)
+    assert np.all(residual < RICCATI_RTOL)
+    for k in range(20):
+        ref = solve_algebraic(A[k], B[k], alpha=0.5, w=4.0)
+        assert P[k] == pytest.approx(ref, rel=1e-8, abs=1e-10)

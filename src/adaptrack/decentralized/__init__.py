@@ -28,6 +28,7 @@ from ._files import parse_system as parse_system
 from ._riccati import RiccatiSolution as RiccatiSolution
 from ._riccati import riccati_residual as riccati_residual
 from ._riccati import solve_algebraic as solve_algebraic
+from ._riccati import solve_algebraic_many as solve_algebraic_many
 from ._riccati import solve_differential as solve_differential
 from ._simulate import DecentralizedRun as DecentralizedRun
 from ._simulate import simulate_decentralized as simulate_decentralized
@@ -60,5 +61,6 @@ __all__ = [
     "riccati_residual",
     "simulate_decentralized",
     "solve_algebraic",
+    "solve_algebraic_many",
     "solve_differential",
 ]

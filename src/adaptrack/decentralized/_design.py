@@ -13,7 +13,6 @@ solution ``||x(t)|| <= sqrt(delta / theta) ||x(0)|| e^{-alpha t}`` with
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,8 +22,8 @@ import sympy as sp
 from .._errors import ModelError
 from ._bounds import InterconnectionBounds, interconnection_bounds
 from ._checks import Check, check_controllability, matched_interconnections
-from ._riccati import RiccatiSolution, riccati_residual, solve_algebraic, solve_differential
-from ._system import InterconnectedSystem, Subsystem
+from ._riccati import RiccatiSolution, solve_algebraic_many, solve_differential
+from ._system import InterconnectedSystem
 
 __all__ = ["DecentralizedDesign", "LocalGain", "design_decentralized"]
 
@@ -205,7 +204,6 @@ def design_decentralized(
     horizon: float = 10.0,
     extension: float = 10.0,
     seed: int = 0,
-    workers: int = 1,
 ) -> DecentralizedDesign:
     """Local gains with the prescribed degree of stability ``alpha`` (Theorem 8.2.1).
 
@@ -226,8 +224,6 @@ def design_decentralized(
         starts.
     seed
         Seed of the random samples of the bound estimates.
-    workers
-        Threads for the local Riccati solves (each uses only its own subsystem).
 
     Returns
     -------
@@ -278,44 +274,62 @@ def design_decentralized(
     zeta = bounds.xi * np.where(bounds.in_states, 1.0, c_norm[None, :])
     rho = 1.0 + np.sum(zeta**2, axis=1)
 
-    def local(k: int) -> LocalGain:
-        s: Subsystem = system.subsystems[k]
-        A_t, B_t, C_t = _matrix_at(s.A, time), _matrix_at(s.g, time), _matrix_at(s.C, time)
-        riccati = None
-        if time in (s.A.free_symbols | s.g.free_symbols):
-            riccati = solve_differential(
-                A_t,
-                B_t,
+    # the constant subsystems: one batched algebraic solve per block size; the others: one
+    # backward differential Riccati integration each
+    fa, fb, fc = (
+        [_matrix_at(m, time) for m in mats]
+        for mats in zip(*((s.A, s.g, s.C) for s in system.subsystems), strict=True)
+    )
+    A0 = [f(0.0) for f in fa]
+    B0 = [f(0.0) for f in fb]
+    varying = [time in (s.A.free_symbols | s.g.free_symbols) for s in system.subsystems]
+    solved: dict[int, tuple[np.ndarray, float | None, RiccatiSolution | None]] = {}
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for k in range(n):
+        if varying[k]:
+            tv_solution = solve_differential(
+                fa[k],
+                fb[k],
                 alpha=float(alpha),
                 w=float(w),
                 horizon=float(horizon),
                 extension=float(extension),
             )
-            P, theta, delta, residual = riccati(0.0), riccati.theta, riccati.delta, None
+            solved[k] = (tv_solution(0.0), None, tv_solution)
         else:
-            P = solve_algebraic(A_t(0.0), B_t(0.0), alpha=float(alpha), w=float(w))
+            groups.setdefault(A0[k].shape + B0[k].shape, []).append(k)
+    for members in groups.values():
+        P, res = solve_algebraic_many(
+            np.stack([A0[k] for k in members]),
+            np.stack([B0[k] for k in members]),
+            alpha=float(alpha),
+            w=float(w),
+        )
+        for k, Pk, rk in zip(members, P, res, strict=True):
+            solved[k] = (Pk, float(rk), None)
+    gains = []
+    for k, s in enumerate(system.subsystems):
+        P, residual, riccati = solved[k]
+        if riccati is None:
             eig = np.linalg.eigvalsh(P)
             theta, delta = float(eig[0]), float(eig[-1])
-            residual = riccati_residual(A_t(0.0), B_t(0.0), P, alpha=float(alpha), w=float(w))
-        return LocalGain(
-            name=s.name,
-            A=A_t(0.0),
-            B=B_t(0.0),
-            C=C_t(0.0),
-            K=-0.5 * rho[k] * B_t(0.0).T @ P,
-            P=P,
-            rho=float(rho[k]),
-            theta=theta,
-            delta=delta,
-            residual=residual,
-            riccati=riccati,
+        else:
+            theta, delta = riccati.theta, riccati.delta
+        gains.append(
+            LocalGain(
+                name=s.name,
+                A=A0[k],
+                B=B0[k],
+                C=fc[k](0.0),
+                K=-0.5 * rho[k] * B0[k].T @ P,
+                P=P,
+                rho=float(rho[k]),
+                theta=theta,
+                delta=delta,
+                residual=residual,
+                riccati=riccati,
+            )
         )
-
-    if workers > 1:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            gains = tuple(pool.map(local, range(n)))
-    else:
-        gains = tuple(local(k) for k in range(n))
     theta = min(g.theta for g in gains)
     delta = max(g.delta for g in gains)
     tv = any(g.riccati is not None for g in gains)
@@ -323,7 +337,7 @@ def design_decentralized(
         system=system,
         alpha=float(alpha),
         w=float(w),
-        local=gains,
+        local=tuple(gains),
         h=tuple(hi for hi in h if hi is not None),
         bounds=bounds,
         zeta=zeta,

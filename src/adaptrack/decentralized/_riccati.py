@@ -22,7 +22,17 @@ from scipy.linalg import solve_continuous_are
 
 from .._errors import ModelError
 
-__all__ = ["RiccatiSolution", "riccati_residual", "solve_algebraic", "solve_differential"]
+__all__ = [
+    "RiccatiSolution",
+    "riccati_residual",
+    "solve_algebraic",
+    "solve_algebraic_many",
+    "solve_differential",
+]
+
+# Relative residual above which a batched solution is redone by SciPy's Schur method: far
+# above the ~1e-15 the eigenvector method reaches on well-conditioned small blocks.
+_BATCH_RESIDUAL = 1e-10
 
 
 def solve_algebraic(A: np.ndarray, B: np.ndarray, *, alpha: float, w: float) -> np.ndarray:
@@ -57,6 +67,71 @@ def solve_algebraic(A: np.ndarray, B: np.ndarray, *, alpha: float, w: float) -> 
             f"(A + alpha I, B) is not stabilisable ({exc}); check controllability"
         ) from None
     return (P + P.T) / 2
+
+
+def solve_algebraic_many(
+    A: np.ndarray, B: np.ndarray, *, alpha: float, w: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The solutions of (8.2.8) with ``P' = 0`` for a stack of same-sized subsystems.
+
+    One batched eigen-decomposition of the Hamiltonians
+    ``[[A + alpha I, -B B^T], [-w I, -(A + alpha I)^T]]``: ``P = X2 X1^{-1}`` from the stable
+    invariant subspace ``[X1; X2]`` of each. A block whose residual exceeds 1e-10 (relative,
+    :func:`riccati_residual`) or whose spectrum does not split n / n is solved again by
+    :func:`solve_algebraic` (SciPy's Schur method).
+
+    Parameters
+    ----------
+    A, B
+        Stacks ``(k, n, n)`` and ``(k, n, m)``.
+    alpha
+        The prescribed degree of stability.
+    w
+        The weight of the identity.
+
+    Returns
+    -------
+    tuple
+        ``(P, residual)``: the stack ``(k, n, n)`` and each block's relative residual.
+
+    Examples
+    --------
+    >>> A = np.array([[[0.0]], [[1.0]]]); B = np.ones((2, 1, 1))
+    >>> P, _ = solve_algebraic_many(A, B, alpha=1.0, w=3.0)
+    >>> np.round(P[:, 0, 0], 12).tolist()   # alpha + a + sqrt((alpha + a)**2 + w)
+    [3.0, 4.645751311065]
+    """
+    k, n, _ = A.shape
+    eye = np.eye(n)
+    Aa = A + alpha * eye
+    H = np.zeros((k, 2 * n, 2 * n))
+    H[:, :n, :n] = Aa
+    H[:, :n, n:] = -B @ np.swapaxes(B, 1, 2)
+    H[:, n:, :n] = -w * eye
+    H[:, n:, n:] = -np.swapaxes(Aa, 1, 2)
+    values, vectors = np.linalg.eig(H)
+    order = np.argsort(values.real, axis=1)
+    split = np.take_along_axis(values.real, order, axis=1)
+    stable = np.take_along_axis(vectors, order[:, None, :n], axis=2)
+    X1, X2 = stable[:, :n, :], stable[:, n:, :]
+    with np.errstate(all="ignore"):
+        P = np.real(
+            np.swapaxes(np.linalg.solve(np.swapaxes(X1, 1, 2), np.swapaxes(X2, 1, 2)), 1, 2)
+        )
+    P = (P + np.swapaxes(P, 1, 2)) / 2
+    residual = np.array(
+        [
+            riccati_residual(A[i], B[i], P[i], alpha=alpha, w=w)
+            if np.all(np.isfinite(P[i]))
+            else np.inf
+            for i in range(k)
+        ]
+    )
+    redo = ~(residual <= _BATCH_RESIDUAL) | (split[:, n - 1] >= 0) | (split[:, n] <= 0)
+    for i in np.flatnonzero(redo):
+        P[i] = solve_algebraic(A[i], B[i], alpha=alpha, w=w)
+        residual[i] = riccati_residual(A[i], B[i], P[i], alpha=alpha, w=w)
+    return P, residual
 
 
 def riccati_residual(
