@@ -96,3 +96,17 @@ def test_connective_stability_sampled_with_a_seed():
         assert np.array_equal(r.gains, s.gains)
         assert np.all((r.gains >= 0) & (r.gains <= 1))
     assert c.all_lyapunov_ok and c.worst_lyapunov_rate >= 1.0
+
+
+def test_printed_bound_fails_where_the_corrected_one_holds():
+    # docs/errata.md D3: N = 1, x' = u, alpha = 1, w = 1: p = 1 + sqrt(2), theta = delta = p,
+    # closed loop x' = -(p/2) x: ||x(t)|| = ||x0|| e^{-1.207 t}. The printed (8.2.18),
+    # (delta/theta) ||x0|| e^{-2 alpha t} = ||x0|| e^{-2t}, is exceeded for every t > 0; the
+    # corrected sqrt(delta/theta) ||x0|| e^{-alpha t} = ||x0|| e^{-t} holds.
+    d = design_decentralized(single(0.0, 1.0), alpha=1.0)
+    run = simulate_decentralized(d, [1.0], t_end=3.0)
+    later = run.t > 0
+    printed = d.delta / d.theta * np.exp(-2 * d.alpha * run.t)
+    assert np.all(run.norm[later] > printed[later])
+    assert run.envelope_ok
+    assert run.fitted_rate == pytest.approx((1 + np.sqrt(2)) / 2, rel=1e-6)

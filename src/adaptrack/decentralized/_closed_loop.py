@@ -40,7 +40,7 @@ class ClosedLoop:
     pairs: tuple[tuple[int, int], ...]
     time_varying: bool
     _local: Callable[[float, np.ndarray], np.ndarray]
-    _terms: Callable[[np.ndarray, float], list]
+    _terms: Callable[[float, np.ndarray], np.ndarray]
     _target: np.ndarray
     _involved: tuple[tuple[int, ...], ...]
 
@@ -64,14 +64,7 @@ class ClosedLoop:
         scatter = sps.csr_matrix((scale, (self._target, np.arange(m))), shape=(self.n, m))
 
         def f(t: float, x: np.ndarray) -> np.ndarray:
-            values = terms(x, t)
-            if x.ndim == 1:
-                vals = np.asarray(values, dtype=float)
-            else:
-                vals = np.empty((m, x.shape[1]))
-                for k, v in enumerate(values):
-                    vals[k] = v
-            return local(t, x) + scatter @ vals
+            return local(t, x) + scatter @ terms(t, x)
 
         return f
 
@@ -127,7 +120,7 @@ def closed_loop(design: DecentralizedDesign) -> ClosedLoop:
                 terms.append(term)
                 target.append(off[i] + r)
                 involved.append(tuple(pair_index[(i, j)] for j in js))
-    f = sp.lambdify([system.states, system.time], terms, modules="numpy", cse=True)
+    f = _vectorized(terms, system.states, system.time)
     return ClosedLoop(
         n=n,
         pairs=tuple(pair_index),
@@ -137,3 +130,58 @@ def closed_loop(design: DecentralizedDesign) -> ClosedLoop:
         _target=np.asarray(target, dtype=np.intp),
         _involved=tuple(involved),
     )
+
+
+def _vectorized(
+    terms: list[sp.Expr], states: tuple[sp.Symbol, ...], time: sp.Symbol
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    """All interconnection terms as ``values(t, x)``, one NumPy call per term shape.
+
+    Terms that differ only in which states they use and in their non-integer numbers (the
+    chain's ``0.2 sin(q_3)`` and ``0.21 sin(q_7)``) share one lambdified function evaluated
+    on index and coefficient arrays, so a thousand subsystems cost a few array operations
+    per evaluation instead of a thousand scalar calls.
+    """
+    index = {x: k for k, x in enumerate(states)}
+    groups: dict[sp.Expr, tuple[list[int], list[list[int]], list[list[float]]]] = {}
+    for k, term in enumerate(terms):
+        xs = sorted((v for v in term.free_symbols if v in index), key=index.__getitem__)
+        nums = sorted(
+            (a for a in term.atoms(sp.Number) if not a.is_Integer), key=lambda a: float(a)
+        )
+        slots = {x: sp.Symbol(f"_s{i}", real=True) for i, x in enumerate(xs)}
+        params = {a: sp.Symbol(f"_p{i}", real=True) for i, a in enumerate(nums)}
+        shape = term.xreplace({**slots, **params})
+        pos, idx, coef = groups.setdefault(shape, ([], [], []))
+        pos.append(k)
+        idx.append([index[x] for x in xs])
+        coef.append([float(a) for a in nums])
+    compiled = []
+    for shape, (pos, idx, coef) in groups.items():
+        ns, npar = len(idx[0]), len(coef[0])
+        args = [sp.Symbol(f"_s{i}", real=True) for i in range(ns)]
+        args += [sp.Symbol(f"_p{i}", real=True) for i in range(npar)]
+        fn = sp.lambdify([*args, time], shape, modules="numpy")
+        compiled.append(
+            (
+                np.asarray(pos),
+                np.asarray(idx, dtype=np.intp).reshape(len(pos), ns),
+                np.asarray(coef).reshape(len(pos), npar),
+                fn,
+            )
+        )
+    m = len(terms)
+
+    def values(t: float, x: np.ndarray) -> np.ndarray:
+        out = np.empty((m, *x.shape[1:]))
+        extra = (slice(None),) + (None,) * (x.ndim - 1)  # coefficients broadcast on batches
+        for pos, idx, coef, fn in compiled:
+            v = fn(
+                *(x[idx[:, i]] for i in range(idx.shape[1])),
+                *(coef[:, i][extra] for i in range(coef.shape[1])),
+                t,
+            )
+            out[pos] = v
+        return out
+
+    return values

@@ -26,8 +26,9 @@ __all__ = ["DecentralizedRun", "simulate_decentralized"]
 # the sampled states (no integration error enters), so only rounding remains (~1e-12 relative
 # for the sizes here); 1e-8 leaves four orders of margin.
 LYAPUNOV_SLACK = 1e-8
-# ||x|| below this fraction of ||x(0)|| is at the integrator's noise floor: left out of fits.
-_FLOOR = 1e-9
+# ||x|| below this fraction of ||x(0)|| nears the noise floor of atol 1e-12 summed over up to
+# thousands of states: left out of the fits.
+_FLOOR = 1e-7
 _DIVERGED = 1e6
 
 

@@ -54,6 +54,37 @@ def _as_exprs(value: Iterable[Any], what: str, problems: list[str]) -> tuple[sp.
     return tuple(out)
 
 
+def _exact_matrix(value: Any, what: str, problems: list[str]) -> sp.ImmutableMatrix:
+    """A matrix of exact entries: floats become their exact rationals (exact, and far cheaper
+    for SymPy's arithmetic than Floats); a symbol named ``t`` becomes the time symbol."""
+    rows = value.tolist() if hasattr(value, "tolist") else value
+    try:
+        rows = [list(r) for r in rows]
+    except TypeError:
+        problems.append(f"{what}: must be a matrix (a list of rows); got {value!r}")
+        return Matrix([[0]])
+    t = sp.Symbol("t", real=True)  # the default time symbol of InterconnectedSystem
+    out = []
+    for r in rows:
+        row = []
+        for e in r:
+            if isinstance(e, bool | str):
+                problems.append(f"{what}: entry {e!r} is not a number or an expression")
+                row.append(sp.S.Zero)
+            elif isinstance(e, int | np.integer):
+                row.append(sp.Integer(int(e)))
+            elif isinstance(e, float | np.floating) or getattr(e, "is_Float", False):
+                row.append(sp.Rational(float(e)))
+            else:
+                expr = sp.sympify(e, strict=True)
+                row.append(expr.xreplace({v: t for v in expr.free_symbols if str(v) == "t"}))
+        out.append(row)
+    if len({len(r) for r in out}) > 1 or not out or not out[0]:
+        problems.append(f"{what}: rows of different lengths or empty")
+        return Matrix([[0]])
+    return Matrix(out)
+
+
 def _jacobian(exprs: Iterable[sp.Expr], symbols: tuple[sp.Symbol, ...]) -> sp.ImmutableMatrix:
     # entry by entry: about three times faster than Matrix.jacobian on these small blocks,
     # which matters for designs of a thousand subsystems
@@ -164,13 +195,11 @@ class Subsystem:
         >>> s.dynamics, s.is_linear
         ((S_x2, S_u1), True)
         """
-        mats = [Matrix(sp.Matrix(m)) for m in (A, B, C)]
-        t = sp.Symbol("t", real=True)  # the default time symbol of InterconnectedSystem
-        mats = [x.xreplace({v: t for v in x.free_symbols if str(v) == "t"}) for x in mats]
-        # floats as their exact rationals: exact, and far cheaper for SymPy's arithmetic
-        mats = [x.applyfunc(lambda e: sp.Rational(float(e)) if e.is_Float else e) for x in mats]
+        problems: list[str] = []
+        mats = [_exact_matrix(m, what, problems) for m, what in ((A, "A"), (B, "B"), (C, "C"))]
+        if problems:
+            raise ModelError(problems, model=name)
         n, m, p = mats[0].rows, mats[1].cols, mats[2].rows
-        problems = []
         if mats[0].shape != (n, n) or mats[1].rows != n or mats[2].cols != n:
             problems.append(f"A, B, C must be n x n, n x m, p x n; got {[x.shape for x in mats]}")
         extra = {str(v) for x in mats for v in x.free_symbols} - {"t"}
@@ -192,10 +221,15 @@ class Subsystem:
             raise ModelError(problems, model=name)
         A_, B_, C_ = mats
         dynamics = tuple(
-            sp.Add(*(A_[i, j] * xs[j] for j in range(n)), *(B_[i, k] * us[k] for k in range(m)))
+            sp.Add(
+                *(A_[i, j] * xs[j] for j in range(n) if A_[i, j] != 0),
+                *(B_[i, k] * us[k] for k in range(m) if B_[i, k] != 0),
+            )
             for i in range(n)
         )
-        outputs = tuple(sp.Add(*(C_[i, j] * xs[j] for j in range(n))) for i in range(p))
+        outputs = tuple(
+            sp.Add(*(C_[i, j] * xs[j] for j in range(n) if C_[i, j] != 0)) for i in range(p)
+        )
         out = cls(
             name=name,
             states=xs,
