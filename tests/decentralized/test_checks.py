@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import pytest
 import sympy as sp
 
+from adaptrack import ModelError
 from adaptrack.decentralized import (
     InterconnectedSystem,
     Subsystem,
     check_controllability,
+    design_decentralized,
     matched_interconnections,
 )
 from decentralized._systems import t
@@ -74,3 +77,14 @@ def test_controllability_of_time_varying_pairs():
     assert c.verdict == "estimate" and "smallest eigenvalue" in c.reason
     bad = _pair(((1 + sp.sin(t) / 2) * u, 0), (0, 0))  # x2' = 0: never reached
     assert check_controllability(bad, horizon=5.0)[0].verdict == "fails"
+
+
+def test_nonlinear_form_matching_and_design_refusal():
+    # the form (8.4.1): g_1(x_1) = (0, 2 + cos x1), H_1 = g_1 sin(y2): h_1 = sin(y2)
+    g = 2 + sp.cos(x1)
+    s = _pair((x2, -sp.sin(x1) + g * u), (0, g * sp.sin(y2)))
+    h, checks = matched_interconnections(s)
+    assert sp.simplify(h[0][0] - sp.sin(y2)) == 0 and checks[0].verdict == "holds"
+    assert check_controllability(s)[0].verdict == "not applicable"
+    with pytest.raises(ModelError, match=r"\['S1'\] are not of the linear form \(8.2.1\)"):
+        design_decentralized(s, alpha=1.0)
