@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from adaptrack import ModelError
 from adaptrack.decentralized import (
@@ -110,3 +112,11 @@ def test_unbounded_offset_and_growth_forms():
     assert "L = 0.125" in checks[("S1", "linear growth")].reason
     assert "L = 0.375" in checks[("S1", "lipschitz")].reason
     assert checks[("S1", "lipschitz")].verdict == "estimate"
+
+
+@settings(max_examples=15, deadline=None)
+@given(c=st.floats(0.05, 3.0), k=st.floats(0.2, 3.0))
+def test_scaled_sine_bound_is_c_times_k(c, k):
+    # |c sin(k y)| / |y| <= c k, the supremum being the limit at y -> 0
+    value, exact = estimate_gain(sp.Matrix([c * sp.sin(k * y)]), (y,), region=1.0, seed=3)
+    assert not exact and value == pytest.approx(c * k, rel=ESTIMATE_RTOL)

@@ -88,3 +88,9 @@ def test_nonlinear_form_matching_and_design_refusal():
     assert check_controllability(s)[0].verdict == "not applicable"
     with pytest.raises(ModelError, match=r"\['S1'\] are not of the linear form \(8.2.1\)"):
         design_decentralized(s, alpha=1.0)
+
+
+def test_design_refuses_an_uncontrollable_subsystem_with_its_reason():
+    bad = _pair((x1 + u, 2 * x2), (0, 0))
+    with pytest.raises(ModelError, match=r"S1: controllability: rank \[B, AB, \.\.\.\] = 1"):
+        design_decentralized(bad, alpha=1.0)

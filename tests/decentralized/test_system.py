@@ -63,7 +63,7 @@ def test_subsystem_refusals():
         Subsystem(
             name="S", states=(x,), inputs=(u,), dynamics=(u**2,), outputs=(x,), output_names=("y",)
         )
-    with pytest.raises(ModelError, match="give a SymPy expression"):
+    with pytest.raises(ModelError, match="give a SymPy expression or a number"):
         Subsystem(
             name="S",
             states=(x,),

@@ -41,16 +41,29 @@ def _as_symbols(value: Iterable[Any], what: str, problems: list[str]) -> tuple[s
     return tuple(out)
 
 
+def _number_or_expr(v: Any) -> sp.Expr | None:
+    """A SymPy expression as is, a number as an exact SymPy number, anything else None (text
+    is never converted here: it goes through the safe parser of a file)."""
+    if isinstance(v, sp.Expr):
+        return v
+    if isinstance(v, bool):
+        return None
+    if isinstance(v, int | np.integer):
+        return sp.Integer(int(v))
+    if isinstance(v, float | np.floating) and np.isfinite(v):
+        return sp.Rational(float(v))  # exact, and cheaper for SymPy than a Float
+    return None
+
+
 def _as_exprs(value: Iterable[Any], what: str, problems: list[str]) -> tuple[sp.Expr, ...]:
     out = []
     for k, v in enumerate(value):
-        if isinstance(v, str):
-            problems.append(f"{what}[{k}]: give a SymPy expression (strings go through a file)")
-            continue
-        try:
-            out.append(sp.sympify(v, strict=True))  # numbers and SymPy objects only, no text
-        except sp.SympifyError:
-            problems.append(f"{what}[{k}]: {v!r} is not an expression")
+        expr = _number_or_expr(v)
+        if expr is None:
+            hint = " (strings go through a file)" if isinstance(v, str) else ""
+            problems.append(f"{what}[{k}]: give a SymPy expression or a number{hint}; got {v!r}")
+        else:
+            out.append(expr)
     return tuple(out)
 
 
@@ -68,15 +81,13 @@ def _exact_matrix(value: Any, what: str, problems: list[str]) -> sp.ImmutableMat
     for r in rows:
         row = []
         for e in r:
-            if isinstance(e, bool | str):
+            expr = _number_or_expr(e)
+            if expr is None:
                 problems.append(f"{what}: entry {e!r} is not a number or an expression")
                 row.append(sp.S.Zero)
-            elif isinstance(e, int | np.integer):
-                row.append(sp.Integer(int(e)))
-            elif isinstance(e, float | np.floating) or getattr(e, "is_Float", False):
-                row.append(sp.Rational(float(e)))
+            elif expr.is_Float:
+                row.append(sp.Rational(float(expr)))
             else:
-                expr = sp.sympify(e, strict=True)
                 row.append(expr.xreplace({v: t for v in expr.free_symbols if str(v) == "t"}))
         out.append(row)
     if len({len(r) for r in out}) > 1 or not out or not out[0]:
