@@ -120,3 +120,10 @@ def test_scaled_sine_bound_is_c_times_k(c, k):
     # |c sin(k y)| / |y| <= c k, the supremum being the limit at y -> 0
     value, exact = estimate_gain(sp.Matrix([c * sp.sin(k * y)]), (y,), region=1.0, seed=3)
     assert not exact and value == pytest.approx(c * k, rel=ESTIMATE_RTOL)
+
+
+def test_given_bounds_must_cover_the_structure():
+    system = load_system("pair_sine")
+    wrong = type(system)(name="w", subsystems=system.subsystems, xi=((0, 0.5), (0, 0)))
+    with pytest.raises(ModelError, match=r"S2: bounds: h_i depends on \['S1'\]"):
+        design_decentralized(wrong, alpha=1.0)

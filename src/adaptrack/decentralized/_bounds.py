@@ -211,12 +211,16 @@ def interconnection_bounds(
         if system.xi is not None:
             xi[i] = system.xi[i]
             method[i] = ["given" if x else "none" for x in system.xi[i]]
+            # a given bound cannot be zero for a subsystem that h_i depends on
+            missing = [names[j] for j in variables if system.xi[i][j] == 0]
             checks.append(
                 Check(
                     name="bounds",
                     subsystem=name,
-                    verdict="holds",
-                    reason=f"given by the user: xi_i = {list(system.xi[i])}",
+                    verdict="fails" if missing else "holds",
+                    reason=f"h_i depends on {missing} but the given xi_ij are 0"
+                    if missing
+                    else f"given by the user (not verified): xi_i = {list(system.xi[i])}",
                 )
             )
             continue
