@@ -137,7 +137,7 @@ def estimate_gain(
         norm = np.linalg.norm(p)
         if norm > region:
             p = p * (region / norm)
-        if norm == 0:
+        if norm == 0 and not jacobian:  # the ratio is undefined at 0, the Jacobian is not
             return 0.0
         return -float(value(p[None, :], np.array([t]))[0])
 
