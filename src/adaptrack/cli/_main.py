@@ -47,7 +47,7 @@ from typing import Any, NoReturn
 
 from .._errors import AdaptrackError, one_line
 from .._version import __version__
-from . import _robot
+from . import _decentralized, _robot
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
 _FORMATS = ("text", "markdown", "json", "latex")
@@ -96,6 +96,7 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="write the thesis reproduction report")
     _out_options(r, "output folder")
     _robot.add_parser(sub)
+    _decentralized.add_parser(sub)
     return p
 
 
@@ -354,6 +355,7 @@ def _main(argv: Sequence[str] | None) -> int:
         "compare": _compare,
         "reproduce": _reproduce,
         "robot": _robot.run,
+        "decentralized": _decentralized.run,
     }
     handler = handlers[args.command]
     try:
