@@ -10,3 +10,26 @@ from ._metrics import Metrics as Metrics
 from ._metrics import metrics as metrics
 
 __all__ = ["SLACK_FACTOR", "LyapunovCheck", "Metrics", "lyapunov_check", "metrics"]
+
+# combined stability robustness, §7.4 (docs/robustness.md)
+from ._linearize import LinearizedLoop as LinearizedLoop
+from ._linearize import linearize_closed_loop as linearize_closed_loop
+from ._robustness import CombinedRobustness as CombinedRobustness
+from ._robustness import combined_robustness as combined_robustness
+from ._robustness import slow_fast_matrix as slow_fast_matrix
+from ._robustness_cases import ROBUSTNESS_CASES as ROBUSTNESS_CASES
+from ._robustness_cases import robustness_loop as robustness_loop
+from ._stability_radius import patel_toda_bound as patel_toda_bound
+from ._stability_radius import stability_radius as stability_radius
+
+__all__ += [
+    "ROBUSTNESS_CASES",
+    "CombinedRobustness",
+    "LinearizedLoop",
+    "combined_robustness",
+    "linearize_closed_loop",
+    "patel_toda_bound",
+    "robustness_loop",
+    "slow_fast_matrix",
+    "stability_radius",
+]

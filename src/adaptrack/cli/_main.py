@@ -32,6 +32,7 @@ from pathlib import Path
 
 from .._errors import AdaptrackError
 from .._version import __version__
+from ._robustness import add_robustness_parser, robustness_command
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 2, 3
 _FORMATS = ("text", "markdown", "json", "latex")
@@ -66,6 +67,7 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("reproduce", help="write the thesis reproduction report")
     _out_options(r, "output folder")
+    add_robustness_parser(sub)
     return p
 
 
@@ -182,6 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "run": _run,
         "compare": _compare,
         "reproduce": _reproduce,
+        "robustness": robustness_command,
     }
     handler = handlers[args.command]
     try:
