@@ -20,10 +20,10 @@ robustness of the loop at a fixed estimate: by default the true values
 (``ptilde = 0``, the loop the adaptation is meant to reach, with the exact
 linearizing law of the reduced model), or any given phat (the non-adaptive loop
 of Fig. 7.4.1 at that estimate). Controller states other than the estimates
-(P1 of Algorithm I) must not enter the control law (they do not for
-``exact``, ``nonadaptive``, ``mrac`` and ``pole_placement``); a law that reads
-filter states (Algorithms III, IV) is refused, since freezing a filter would
-cut a feedback path.
+(P1 of Algorithm I, the filters of Algorithm IV) must not enter the control
+law (they feed only the adaptation in ``mrac`` and ``augmented_error``); a law
+that reads such a state is refused, since freezing it would cut a feedback
+path.
 """
 
 from __future__ import annotations
@@ -95,13 +95,10 @@ def _control(
     design: Design, plant: Plant, estimates: Sequence[float] | None, x_star: dict
 ) -> tuple[sp.Matrix, tuple[float, ...], str]:
     """The design's u as expressions in x, with every other symbol given a number."""
-    if tuple(design.plant.states) != tuple(plant.states) or tuple(design.inputs) != tuple(
-        plant.inputs
-    ):
+    if design.plant != plant.reduce():
         raise AnalysisError(
-            f"design {design.method!r} was built for states {design.plant.states} and inputs "
-            f"{design.inputs}, the plant has {plant.states} and {plant.inputs}; "
-            "build the design on plant.reduce()"
+            f"design {design.method!r} was built for plant {design.plant.name!r}, not for "
+            f"{plant.name!r} at mu = 0; build the design on plant.reduce() (or on plant)"
         )
     values: dict[sp.Symbol, float] = dict(zip(design.gain_symbols, design.gain_values, strict=True))
     start, stop = design.estimate_slice
@@ -120,7 +117,7 @@ def _control(
             raise AnalysisError(
                 f"the control law of {design.method!r} reads controller states {read} besides "
                 "the estimates; freezing them would cut a feedback path, so this design cannot "
-                "be linearized with frozen adaptation (use mrac, pole_placement or nonadaptive)"
+                "be linearized with frozen adaptation (use mrac or nonadaptive)"
             )
         label = f"{design.method}, estimates frozen at {list(phat)}"
     else:
