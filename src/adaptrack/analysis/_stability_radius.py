@@ -90,7 +90,8 @@ def patel_toda_bound(A: np.ndarray) -> float:
     -------
     float
         The bound; 0 when A is not Hurwitz (no perturbation is tolerated then,
-        and the Lyapunov equation has no positive definite solution).
+        and the Lyapunov equation has no positive definite solution), or so
+        close to the boundary that the computed P is not positive definite.
 
     Examples
     --------
@@ -112,8 +113,10 @@ def patel_toda_bound(A: np.ndarray) -> float:
         )
         # scipy solves a X + X a^H = q; with a = A^T this is A^T P + P A = -2 I
         P = scipy.linalg.solve_continuous_lyapunov(A.T, -2.0 * np.eye(n))
-    lam = float(np.max(np.linalg.eigvalsh(0.5 * (P + P.T))))
-    return 1.0 / lam if lam > 0.0 else 0.0
+    lam = np.linalg.eigvalsh(0.5 * (P + P.T))
+    # for a Hurwitz A the solution is positive definite; an indefinite one means A
+    # is on the stability boundary to working precision (the solve perturbed it)
+    return 1.0 / float(lam[-1]) if lam[0] > 0.0 else 0.0
 
 
 def _sigma_min(A: np.ndarray, w: float) -> float:

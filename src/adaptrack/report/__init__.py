@@ -8,11 +8,13 @@ from ._plants import plants_report as plants_report
 from ._plants import write_plants_report as write_plants_report
 from ._reproduce import reproduce as reproduce
 from ._reproduce import write_run_report as write_run_report
+from ._robustness_figure import robustness_figure as robustness_figure
 
 __all__ = [
     "analyze_bundled",
     "plants_report",
     "reproduce",
+    "robustness_figure",
     "write_plants_report",
     "write_run_report",
 ]
