@@ -65,6 +65,18 @@ def test_ex731_linearization_by_hand():
     assert loop.estimates == (1.0,)
 
 
+def test_ex731_default_grid_has_mu_c_on_it_and_no_spike():
+    # the default grid ends at 1.25 mu_c, so one point is mu_c to rounding; A(mu) is
+    # marginal there and the computed Lyapunov solution indefinite: rho must be ~0,
+    # not 1 / (a tiny positive eigenvalue) (regression)
+    loop = robustness_loop("ex7_3_1")
+    r = combined_robustness(loop.A11, loop.A12, loop.A21, loop.A22)
+    assert np.min(np.abs(r.mu - r.mu_c)) < 1e-12 * r.mu_c
+    near = r.mu >= 0.95 * r.mu_c
+    assert np.all(r.rho[near] <= r.rho_at(0.95 * r.mu_c))
+    assert np.all(r.stability_radius[near] <= r.stability_radius[r.mu < 0.95 * r.mu_c][-1])
+
+
 @pytest.mark.parametrize("phat", [1.0, 1.5, 3.0])
 def test_ex731_mu_c_by_routh_hurwitz(phat):
     # with u ~ a x1 + b x2, a = 20 - 1.2 phat, b = -10 - 10 phat, the full-order

@@ -3,7 +3,7 @@ r"""Combined stability robustness rho(mu) of a linear singularly perturbed syste
 The system (7.4.1) ``x' = A11 x + A12 z``, ``mu z' = A21 x + A22 z`` is written in
 the slow-fast coordinates ``(x, eta)``, ``eta = z + A22^{-1} A21 x`` (the distance
 from the slow manifold ``z = -A22^{-1} A21 x``), as (7.4.2)-(7.4.4) with the
-corrected blocks (``docs/errata.md``, erratum R3)::
+corrected blocks (``docs/errata.md``, erratum C1)::
 
     x'       = A0 x + A12 eta
     mu eta'  = A22 eta + mu (A1 x + A2 eta)
@@ -91,7 +91,7 @@ _QUAD = {"epsabs": 0.0, "epsrel": 1e-10, "limit": 400}
 
 _METHOD = (
     "rho: Patel-Toda bound (7.4.6) of A(mu) (7.4.4) in the slow-fast coordinates (x, eta), "
-    "corrected A0, A1, A2 (docs/errata.md R3); stability_radius: exact complex stability radius "
+    "corrected A0, A1, A2 (docs/errata.md C1); stability_radius: exact complex stability radius "
     "min_w sigma_min(jw I - A(mu)) by a Hamiltonian level-set iteration (Byers 1988, midpoint "
     "rule of Boyd-Balakrishnan 1990) with a certificate at relative accuracy 1e-10; mu_c: first "
     "real root of the Kronecker-sum pencil where the spectral abscissa changes sign, refined by "
