@@ -19,6 +19,8 @@ from ._robustness import combined_robustness as combined_robustness
 from ._robustness import slow_fast_matrix as slow_fast_matrix
 from ._robustness_cases import ROBUSTNESS_CASES as ROBUSTNESS_CASES
 from ._robustness_cases import robustness_loop as robustness_loop
+from ._singular_perturbation import SingularPerturbationBound as SingularPerturbationBound
+from ._singular_perturbation import singular_perturbation_bound as singular_perturbation_bound
 from ._stability_radius import patel_toda_bound as patel_toda_bound
 from ._stability_radius import stability_radius as stability_radius
 
@@ -26,10 +28,12 @@ __all__ += [
     "ROBUSTNESS_CASES",
     "CombinedRobustness",
     "LinearizedLoop",
+    "SingularPerturbationBound",
     "combined_robustness",
     "linearize_closed_loop",
     "patel_toda_bound",
     "robustness_loop",
+    "singular_perturbation_bound",
     "slow_fast_matrix",
     "stability_radius",
 ]
