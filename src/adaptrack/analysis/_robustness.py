@@ -416,20 +416,18 @@ def combined_robustness(
     level = BANDWIDTH_LEVEL * rho0
     hi = mu_c if math.isfinite(mu_c) else scale * 10.0**_SCAN_DECADES
     lo = min(scale, hi) * 10.0**-_SCAN_DECADES
-    scan = np.geomspace(lo, hi, _SCAN_POINTS)
-    gaps = np.array([rho(mu) for mu in scan]) - level
-    below = np.flatnonzero(gaps <= 0.0)
+    # mu = 0 heads the scan with its limit rho0 > level, so any crossing is bracketed
+    scan = np.concatenate(([0.0], np.geomspace(lo, hi, _SCAN_POINTS)))
+
+    def gap(mu: float) -> float:
+        return (rho(mu) if mu > 0 else rho0) - level
+
+    below = np.flatnonzero(np.array([gap(mu) for mu in scan]) <= 0.0)
     if below.size == 0:
         mu_b = math.inf
-    elif below[0] == 0:
-        mu_b = float(scan[0])  # not reached: rho(mu) -> rho0 > level as mu -> 0
     else:
         k = int(below[0])
-        mu_b = float(
-            scipy.optimize.brentq(
-                lambda mu: rho(mu) - level, scan[k - 1], scan[k], xtol=1e-15, rtol=1e-13
-            )
-        )
+        mu_b = float(scipy.optimize.brentq(gap, scan[k - 1], scan[k], xtol=1e-15, rtol=1e-13))
 
     def integral(upper: float) -> tuple[float, float]:
         value, err = scipy.integrate.quad(
