@@ -76,8 +76,11 @@ BANDWIDTH_LEVEL = 0.9
 # decades scanned either side of the time-scale ratio when mu_c is infinite
 _SCAN_DECADES = 6
 _SCAN_POINTS = 481
-# a pencil eigenvalue is real when its imaginary part is below this fraction of it
-_REAL_TOL = 1e-7
+# a pencil eigenvalue counts as real when its imaginary part is below this fraction of
+# it. Loose on purpose: each crossing is a double root ((i, j) and (j, i)), which
+# rounding may split off the real axis; a near-real spurious candidate only adds an
+# interval to the sign check, it cannot create a crossing
+_REAL_TOL = 1e-4
 # J_c over (0, inf) converges for rho ~ mu^-k only when k > 1; a measured k below
 # 1 + this margin is treated as divergent (rational and Puiseux exponents are
 # 1/2, 1, 3/2, 2, ...: the margin separates 1 from 3/2 with room for rounding)
