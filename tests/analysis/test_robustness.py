@@ -235,6 +235,10 @@ def test_rho0_is_the_limit_of_rho():
     assert gaps[1] < 0.2 * gaps[0] + 1e-12
     assert patel_toda_bound(r.A0) == r.rho0
     assert stability_radius(r.A0) == r.radius0
+    # the radius curve starts at the radius of A0 too (the Schur complement
+    # jw - A0 - A12 (jw - A2 - A22/mu)^-1 A1 -> jw - A0), again at rate O(mu)
+    gaps = [abs(stability_radius(r.matrix(mu)) - r.radius0) for mu in (1e-4, 1e-5)]
+    assert gaps[1] < 0.2 * gaps[0] + 1e-12
 
 
 @pytest.mark.parametrize(
