@@ -5,20 +5,44 @@ Definitions of every number are in ``docs/metrics.md``.
 
 from ._extra import derived_signal as derived_signal
 from ._extra import extra_metrics as extra_metrics
+
+# combined stability robustness, §7.4 (docs/robustness.md)
+from ._linearize import LinearizedLoop as LinearizedLoop
+from ._linearize import linearize_closed_loop as linearize_closed_loop
 from ._lyapunov import MIN_SAMPLES as MIN_SAMPLES
 from ._lyapunov import SLACK_FACTOR as SLACK_FACTOR
 from ._lyapunov import LyapunovCheck as LyapunovCheck
 from ._lyapunov import lyapunov_check as lyapunov_check
 from ._metrics import Metrics as Metrics
 from ._metrics import metrics as metrics
+from ._robustness import CombinedRobustness as CombinedRobustness
+from ._robustness import combined_robustness as combined_robustness
+from ._robustness import slow_fast_matrix as slow_fast_matrix
+from ._robustness_cases import ROBUSTNESS_CASES as ROBUSTNESS_CASES
+from ._robustness_cases import robustness_loop as robustness_loop
+from ._singular_perturbation import SingularPerturbationBound as SingularPerturbationBound
+from ._singular_perturbation import singular_perturbation_bound as singular_perturbation_bound
+from ._stability_radius import patel_toda_bound as patel_toda_bound
+from ._stability_radius import stability_radius as stability_radius
 
 __all__ = [
     "MIN_SAMPLES",
+    "ROBUSTNESS_CASES",
     "SLACK_FACTOR",
+    "CombinedRobustness",
+    "LinearizedLoop",
     "LyapunovCheck",
     "Metrics",
+    "SingularPerturbationBound",
+    "combined_robustness",
     "derived_signal",
     "extra_metrics",
+    "linearize_closed_loop",
     "lyapunov_check",
     "metrics",
+    "patel_toda_bound",
+    "robustness_loop",
+    "singular_perturbation_bound",
+    "slow_fast_matrix",
+    "stability_radius",
 ]

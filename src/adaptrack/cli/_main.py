@@ -48,6 +48,7 @@ from typing import Any, NoReturn
 from .._errors import AdaptrackError, one_line
 from .._version import __version__
 from . import _decentralized, _robot
+from ._robustness import add_robustness_parser, robustness_command
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
 _FORMATS = ("text", "markdown", "json", "latex")
@@ -97,6 +98,7 @@ def _parser() -> argparse.ArgumentParser:
     _out_options(r, "output folder")
     _robot.add_parser(sub)
     _decentralized.add_parser(sub)
+    add_robustness_parser(sub)
     return p
 
 
@@ -356,6 +358,7 @@ def _main(argv: Sequence[str] | None) -> int:
         "reproduce": _reproduce,
         "robot": _robot.run,
         "decentralized": _decentralized.run,
+        "robustness": robustness_command,
     }
     handler = handlers[args.command]
     try:
