@@ -23,10 +23,10 @@ _STATES_SHOWN = 6
 def zero_dynamics_states(design: Design) -> tuple[str, ...]:
     """Names of the design's zero-dynamics coordinates z2 (empty for most methods).
 
-    Read from the design's options (the input-output methods record them there);
-    the one place the simulator looks at method-specific options.
+    From ``Design.zero_dynamics`` (the complementary coordinates a method with
+    zero dynamics records), so the simulator reads no method-specific option.
     """
-    return tuple((design.options.get("zero_dynamics") or {}).get("z2", ()))
+    return tuple(str(z) for z in design.zero_dynamics)
 
 
 def _largest_watched(design: Design, names: dict[str, Any], X_last: np.ndarray) -> str:
