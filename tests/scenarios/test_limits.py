@@ -169,10 +169,10 @@ def test_x0_defaults_to_the_operating_point_and_is_checked_against_the_domain(tm
 
 # ------------------------------------------------------- every design option documented
 def accepted_design_options() -> dict[str, tuple[str, ...]]:
-    """method -> option keys the scenario parser accepts (the one place that reads the table)."""
-    from adaptrack.scenarios._designs import METHODS
+    """method -> option keys the scenario parser accepts (it reads the method registry)."""
+    from adaptrack.synthesis import method, methods
 
-    return dict(METHODS)
+    return {name: method(name).option_names for name in methods()}
 
 
 def test_every_design_option_is_documented():
