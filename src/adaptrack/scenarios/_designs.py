@@ -145,7 +145,8 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
     vectors: list[list[float] | None] | None = [None]
     if estimate_key is not None and estimate_key in f.data:
         q = plant.n_parameters if plant is not None else 0
-        vectors = _vector_or_list(f, estimate_key, q)
+        listed = _vector_or_list(f, estimate_key, q)
+        vectors = None if listed is None else list(listed)
     if len(f.problems) > n0 or vectors is None:
         return []
     out = []

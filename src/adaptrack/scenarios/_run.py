@@ -221,7 +221,9 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
     t0 = time.perf_counter()
     design = _synthesize(scenario, spec, analysis)
     t_eval = np.linspace(0.0, sim.t_final, sim.n_points)
-    opts = {k: tuple(v) if isinstance(v, list) else v for k, v in sim.options().items()}
+    opts: dict[str, Any] = {
+        k: tuple(v) if isinstance(v, list) else v for k, v in sim.options().items()
+    }
     reference, x0 = _references(scenario), np.asarray(sim.x0, dtype=float)
     c0 = _initial_state(scenario, spec, design, x0, reference)
     try:
