@@ -101,8 +101,7 @@ def read_toml_source(
     if not text:
         raise error(f"empty path: give a {kind}")
     path = Path(source)
-    bare = isinstance(source, str) and path.suffix != ".toml" and os.sep not in text
-    bare = bare and "/" not in text
+    bare = path.suffix != ".toml" and os.sep not in text and "/" not in text
     if bare and text in bundled:
         if os.path.lexists(path):
             warnings.warn(

@@ -336,3 +336,12 @@ def test_second_differences_of_affine_and_non_affine_functions():
     # cannot be evaluated (a function the evaluator does not know): undecided
     g = sp.Function("g")
     assert _second_difference_vanishes(g(p), p, p) is None
+
+
+def test_a_bundled_name_given_as_a_path_object(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from adaptrack import load_model
+
+    monkeypatch.chdir(tmp_path)
+    assert load_model(Path("ex3_8_1")) == load_model("ex3_8_1")
