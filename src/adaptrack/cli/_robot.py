@@ -22,7 +22,13 @@ _KEYS = ("q", "qd", "qdd")
 
 
 def add_parser(sub: Any) -> None:
-    """Add the ``robot`` sub-command to the sub-parsers ``sub``."""
+    """Add the ``robot`` sub-command.
+
+    Parameters
+    ----------
+    sub
+        The sub-parsers object of the ``adaptrack`` parser.
+    """
     r = sub.add_parser("robot", help="evaluate a manipulator (URDF, robot file or bundled name)")
     r.add_argument("model", metavar="MODEL", help=".urdf file, .toml robot file or bundled name")
     r.add_argument(
@@ -59,7 +65,13 @@ def _state(text: str, n: int) -> dict[str, list[float]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handle ``adaptrack robot``; returns the exit code."""
+    """Handle ``adaptrack robot``; returns the exit code.
+
+    Parameters
+    ----------
+    args
+        The parsed command line.
+    """
     import numpy as np
 
     from ..robots import from_urdf, load_robot

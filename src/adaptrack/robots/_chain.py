@@ -85,7 +85,21 @@ def snap(value: sp.Expr) -> sp.Expr:
 
 
 def rotation_rpy(rpy: Sequence[sp.Expr]) -> sp.ImmutableMatrix:
-    """``Rz(yaw) Ry(pitch) Rx(roll)`` (URDF's fixed-axis roll-pitch-yaw), entries snapped."""
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` (URDF's fixed-axis roll-pitch-yaw), entries snapped.
+
+    Parameters
+    ----------
+    rpy
+        Roll, pitch and yaw (radians), numbers or exact SymPy numbers.
+
+    Examples
+    --------
+    >>> rotation_rpy((0, 0, 0))
+    Matrix([
+    [1, 0, 0],
+    [0, 1, 0],
+    [0, 0, 1]])
+    """
     r, p, y = (sp.sympify(v) for v in rpy)
     rx = sp.Matrix([[1, 0, 0], [0, sp.cos(r), -sp.sin(r)], [0, sp.sin(r), sp.cos(r)]])
     ry = sp.Matrix([[sp.cos(p), 0, sp.sin(p)], [0, 1, 0], [-sp.sin(p), 0, sp.cos(p)]])
