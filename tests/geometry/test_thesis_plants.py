@@ -97,7 +97,7 @@ def test_ex_6_3_1_regressors_6_3_46_6_3_47(ex631):
             ],
         ]
     )
-    # (6.3.47) prints +d yhat/d phat; Y_p = -d yhat/d phat (3.3.14), MATH.md erratum 19.
+    # (6.3.47) prints +d yhat/d phat; Y_p = -d yhat/d phat (3.3.14), docs/errata.md E4.
     Y_p = -sp.Matrix(
         [[0, 0], [0, 0], [-sp.sin(x1), -k * (x1 - x3)], [-x2 * sp.cos(x1), -k * (x2 - x4)]]
     )
@@ -125,7 +125,7 @@ def test_ex_3_8_1():
 
 
 def test_ex_5_6_1_zero_dynamics():
-    """(5.6.1) with +x1 in x3' (MATH.md erratum 15): z2 = x3, z1 = 0 forces x1 = x2 = 0,
+    """(5.6.1) with +x1 in x3' (docs/errata.md E5): z2 = x3, z1 = 0 forces x1 = x2 = 0,
     so z2' = x1 - 4 x3 = -4 x3 (with -x1 the zero dynamics are the same)."""
     plant = load_model("ex5_6_1")
     a = analyze(plant)
