@@ -10,7 +10,9 @@
    ``M(q)`` and regressor ``Y(q, qd, qdd)`` (the public methods, which check
    their arguments, and the raw kernels) against Pinocchio's ``rnea``, ``crba``
    and ``computeJointTorqueRegressor`` called from Python; minimum over repeats
-   of the time per call, and the ratio adaptrack / Pinocchio.
+   of the time per call, and the ratio adaptrack / Pinocchio. The same
+   straight-line code run by the interpreter (``backend="python"``, no compile
+   step) is timed too, as the alternative to numba.
 
 The arm: the UR5 of ``example-robot-data`` when that package is installed,
 otherwise the 6-joint test arm ``tests/robots/data/chain6.urdf``.
@@ -96,13 +98,16 @@ def per_call(fn, args, calls: int, repeats: int) -> float:
     return best
 
 
-def evaluation(path: Path, calls: int, repeats: int) -> list[tuple[str, float, float, float]]:
+def evaluation(
+    path: Path, calls: int, repeats: int
+) -> list[tuple[str, float, float, float, float]]:
     import pinocchio as pin
 
     from adaptrack.robots import from_urdf
 
     robot = from_urdf(path)
     dyn = robot.compile(backend="numba")
+    slow = robot.compile(backend="python")
     model = pin.buildModelFromUrdf(str(path))
     data = model.createData()
     rng = np.random.default_rng(0)
@@ -112,25 +117,34 @@ def evaluation(path: Path, calls: int, repeats: int) -> list[tuple[str, float, f
     dyn.tau(q, qd, qdd), dyn.mass_matrix(q), dyn.regressor(q, qd, qdd)
     k_tau, k_m, k_y = dyn.kernel("tau"), dyn.kernel("M"), dyn.kernel("Y")
     rows = []
-    for label, ours, raw, ref in (
+    for label, ours, raw, py, ref in (
         (
             "tau / rnea",
             (dyn.tau, (q, qd, qdd)),
             (k_tau, (q, qd, qdd)),
+            (slow.kernel("tau"), (q, qd, qdd)),
             (pin.rnea, (model, data, q, qd, qdd)),
         ),
-        ("M / crba", (dyn.mass_matrix, (q,)), (k_m, (q,)), (pin.crba, (model, data, q))),
+        (
+            "M / crba",
+            (dyn.mass_matrix, (q,)),
+            (k_m, (q,)),
+            (slow.kernel("M"), (q,)),
+            (pin.crba, (model, data, q)),
+        ),
         (
             "Y / computeJointTorqueRegressor",
             (dyn.regressor, (q, qd, qdd)),
             (k_y, (q, qd, qdd)),
+            (slow.kernel("Y"), (q, qd, qdd)),
             (pin.computeJointTorqueRegressor, (model, data, q, qd, qdd)),
         ),
     ):
         t_ours = per_call(*ours, calls, repeats)
         t_raw = per_call(*raw, calls, repeats)
+        t_py = per_call(*py, max(1, calls // 20), repeats)
         t_ref = per_call(*ref, calls, repeats)
-        rows.append((label, t_ours, t_raw, t_ref))
+        rows.append((label, t_ours, t_raw, t_py, t_ref))
     return rows
 
 
@@ -148,11 +162,15 @@ def main() -> None:
             f"tau {t['tau']:.2f} s, M {t['M']:.2f} s, Y {t['Y']:.2f} s; "
             f"build + compile {t['build_compile']:.2f} s"
         )
-    print(f"{'per call':34s} {'adaptrack':>11s} {'raw kernel':>11s} {'Pinocchio':>11s} ratios")
-    for label, t_ours, t_raw, t_ref in evaluation(path, args.calls, args.repeats):
+    print(
+        f"{'per call':34s} {'adaptrack':>11s} {'raw kernel':>11s} {'python':>11s} "
+        f"{'Pinocchio':>11s}  ratios to Pinocchio"
+    )
+    for label, t_ours, t_raw, t_py, t_ref in evaluation(path, args.calls, args.repeats):
         print(
-            f"{label:34s} {t_ours * 1e6:9.2f} us {t_raw * 1e6:9.2f} us {t_ref * 1e6:9.2f} us "
-            f"{t_ours / t_ref:5.2f} / {t_raw / t_ref:5.2f}"
+            f"{label:34s} {t_ours * 1e6:9.2f} us {t_raw * 1e6:9.2f} us {t_py * 1e6:9.1f} us "
+            f"{t_ref * 1e6:9.2f} us  {t_ours / t_ref:5.2f} / {t_raw / t_ref:5.2f} / "
+            f"{t_py / t_ref:5.0f}"
         )
 
 
