@@ -12,7 +12,7 @@ machine load; the ratios, measured in the same process, much less):
 
 1. python-control ``nlsys`` + ``input_output_response`` (RK45) with the closed
    loop written by hand in NumPy (the thesis's form: P1 integrated, P1^{-1} e by
-   ``numpy.linalg.solve``) — the baseline of the issue;
+   ``numpy.linalg.solve``) — the baseline;
 2. SciPy ``solve_ivp`` (RK45) with the same hand-written RHS;
 3. adaptrack ``simulate`` (compiled Dormand-Prince + generated kernels);
 4. adaptrack ``simulate_batch`` of N runs with random phat(0) (uniform +-20 %

@@ -1,4 +1,4 @@
-"""The speed figures of the issue, measured in one run: ``python benchmarks/run.py [--json]``.
+"""adaptrack's speed figures, measured in one run: ``python benchmarks/run.py [--json]``.
 
 Problem: the Ex 6.3.1 closed loop under the real ``adaptrack.synthesis.mrac``
 design (22 states: x (4), phat (2), P1 (16)), t in [0, 10], rtol 1e-6, atol 1e-9,

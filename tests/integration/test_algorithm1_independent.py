@@ -1,7 +1,7 @@
 """Algorithm I end to end against a second, independent implementation.
 
 The reference loops below are written by hand from the thesis equations (with
-MATH.md's sign corrections) in plain NumPy and integrated with SciPy's
+the sign corrections of docs/errata.md) in plain NumPy and integrated with SciPy's
 solve_ivp. They share nothing with adaptrack's symbolic pipeline: the
 transformation, regressors and alpha/beta are typed in from (3.8.4)-(3.8.9)
 and (6.3.39)-(6.3.47), and P1 itself (not its inverse) is integrated, so a
@@ -109,7 +109,7 @@ def _ex631_reference_loop(t_final, x0, phat0, kgain, Gamma, P0, a0, t_eval):
         )
         beta = p2 * k_s / J
         v = yd4 + np.dot(kgain, e)
-        u = (v - alpha) / beta  # MATH.md erratum 19
+        u = (v - alpha) / beta  # docs/errata.md L19
         c = p1 * np.cos(x1) + p2 * k_s
         Yx = np.array(
             [[0, 0], [-np.sin(x1), -k_s * (x1 - x3)], [0, 0], [np.sin(x1) * c, k_s * (x1 - x3) * c]]

@@ -97,7 +97,7 @@ def test_nonadaptive_ex_6_3_1_error_is_driven_by_ptilde():
 
 
 def test_ex_3_8_1_printed_controller_corrected():
-    # (3.8.7) with MATH.md erratum 7: u = x1^2 + (ydd + k1 e1 + k2 e2) / (phat cos x2)
+    # (3.8.7) with docs/errata.md L7: u = x1^2 + (ydd + k1 e1 + k2 e2) / (phat cos x2)
     plant = load_model("ex3_8_1")
     d = mrac(plant, gains=[-100, -50], Gamma=0.1, P0=1.0, phat0=[2.0])
     x1, x2 = plant.states
@@ -116,7 +116,7 @@ def test_ex_3_8_1_printed_controller_corrected():
 
 
 def test_ex_6_3_1_control_matches_6_3_42_corrected():
-    # u = J (v - alpha_hat) / (k p2hat) with alpha_hat of (6.3.42) (MATH.md erratum 19)
+    # u = J (v - alpha_hat) / (k p2hat) with alpha_hat of (6.3.42) (docs/errata.md L19)
     plant = load_model("ex6_3_1")
     d = nonadaptive(plant, phat=[12, 2], poles=[-10] * 4)
     x1, x2, x3, x4 = plant.states

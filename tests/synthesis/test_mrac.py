@@ -3,7 +3,7 @@
 Every check differentiates the Design's own expressions along the closed loop
 with the TRUE plant (chain rule: de/dx F(x, u, p) + de/dc c' + de/dr r') and
 compares with the thesis formulas, whose regressors Y_x, Y_p are typed here by
-hand (with the errata of MATH.md corrected), not taken from the analysis.
+hand (with the corrections of docs/errata.md), not taken from the analysis.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def ex381_regressors(x, phat, u):
 
 
 def ex631_regressors(x, phat, u, k=100.0):
-    # (6.3.46); (6.3.47) with the sign of (3.3.14) (MATH.md erratum 19)
+    # (6.3.46); (6.3.47) with the sign of (3.3.14) (docs/errata.md L19)
     x1, x2, x3, x4 = x
     p1, p2 = phat
     c = p1 * np.cos(x1) + k * p2

@@ -1,7 +1,7 @@
 """Algorithm II (adaptive pole placement, §4.2): gains, error model and V', pointwise.
 
-Independent numbers: the regressors Y_x, Y_p are typed here by hand (MATH.md
-errata 8-12 corrected), P2 comes from SciPy's Lyapunov solver, and the gain
+Independent numbers: the regressors Y_x, Y_p are typed here by hand (docs/errata.md
+L8-L12 corrected), P2 comes from SciPy's Lyapunov solver, and the gain
 k(x) is read back from the Design's control law as ``-d(beta_hat u)/d yd_(j-1)``
 (u = (yd^(n) + k(x)^T (yhat - Y_d) - alpha_hat) / beta_hat, k free of y_d when psi0 = 0).
 """

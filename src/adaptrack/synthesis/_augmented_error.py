@@ -4,7 +4,7 @@ Square plants (m inputs, m outputs, m <= 2) of full (vector) relative degree, to
 SISO (§4.3) and multi-input (§4.4). Control law (3.3.11), or (3.7.8)
 ``u = S_hat^{-1} (v - alpha_hat)`` for m = 2, with the estimates phat (the shared
 :func:`tracking_law`; A1 block companion, one block per output, (3.7.13)), and the
-error model of Algorithm I (MATH.md, (3.3.20)):
+error model of Algorithm I ((3.3.20), docs/errata.md section L):
 
     e' = A1 e + Y_x ptilde + Y_p ptilde',   ptilde = p - phat,  ptilde' = -phat'.
 
@@ -27,7 +27,7 @@ No algebraic loop: xi is built from states (e(x, phat, r), Sigma, w, eta, s), ne
 eta'. The law is explicit in the states; eta' is then A1 eta + Y_p times that expression.
 
 Adaptive law (replaces (4.3.19)-(4.3.21), whose signs push ptilde away from 0 with the
-filter signs above; MATH.md erratum 14). With M = (I_n + Sigma Sigma^T)^{-1}:
+filter signs above; docs/errata.md L14). With M = (I_n + Sigma Sigma^T)^{-1}:
 
     phat' = Gamma Sigma^T M xi = Gamma (I_q + Sigma^T Sigma)^{-1} Sigma^T xi
 
@@ -44,7 +44,7 @@ Lyapunov function here is). From the derivation, ``m = e^{A1 t}(e(0) - s(0))``, 
       <= -xi^T M xi + m^T M m - 2 |m|^2 <= -xi^T M xi - |m|^2 <= 0
 
 (Cauchy-Schwarz in the M inner product, and M <= I). With s(0) = e(0) (m = 0): V is the
-``ptilde^T Gamma^{-1} ptilde`` of MATH.md and ``V' = -2 xi^T M xi``.
+``ptilde^T Gamma^{-1} ptilde`` (docs/augmented-error.md) and ``V' = -2 xi^T M xi``.
 
 Initial state of s. The Design has a fixed ``controller_init``, made before x0 and the
 reference are known; it uses s(0) = 0, so m(0) = e(0) and xi = Sigma ptilde + e^{A1 t} e(0)

@@ -5,7 +5,7 @@ r < n; the analysis supplies ``zhat1 = (h, L_fhat h, ..., L_fhat^(r-1) h)``
 (5.3.2)-(5.3.4) (``lin.yhat``, length r), the complementary coordinates
 ``z2 = T_(r+1..n)(x)`` with ``L_g z2 = 0`` (5.3.3) and the r-row regressors
 ``Z_x = (d zhat1/dx)(psi + psi0 u)``, ``Z_p = -(d zhat1/d phat)``. With the
-control (5.3.7)-(5.3.8) in adaptrack's gain convention (MATH.md),
+control (5.3.7)-(5.3.8) in adaptrack's gain convention (docs/errata.md L1),
 
     e = zhat1 - Y_d,  v = y_d^(r) + k_1 e_1 + ... + k_r e_r,  u = (v - alpha_hat) / beta_hat,
 
@@ -13,9 +13,9 @@ the r-dimensional error model is (5.3.11), exactly Algorithm I's (3.3.20):
 
     e' = A1 e + Z_x ptilde + Z_p ptilde',        z2' = Psi_1(e, z2)            (5.3.11)
 
-since ``L_ghat zhat1_i = 0`` for i < r (the derivation of MATH.md "Error model"
-uses only the first r rows). Algorithm A (5.3.12) is the law of Algorithm I on it
-(sign of erratum 4: (5.3.12c) is written for ptilde, so phat' has the plus sign):
+since ``L_ghat zhat1_i = 0`` for i < r (the derivation of the error model in
+docs/errata.md section L uses only the first r rows). Algorithm A (5.3.12) is the law of
+Algorithm I on it (sign of erratum L4: (5.3.12c) is written for ptilde, so phat' has the plus sign):
 
     phat' = + Gamma^{-1} Z_x^T P1^{-1} e                                     (5.3.12c)
     P1'   = P1 A1^T + A1 P1 + Q1,  Q1 = (a0 + 1) I + D D^T,  D = Z_p Gamma^{-1} Z_x^T
@@ -44,7 +44,7 @@ needs exponentially stable zero dynamics (the converse-Lyapunov term c1 V2(z2)
 of (5.3.16) has no closed form in general), so the method refuses a plant whose
 zero dynamics are not exponentially stable at the operating point.
 
-Option ``zero_dynamics_feedback`` (Ex 5.6.1, (5.6.11)-(5.6.17), MATH.md erratum 15)
+Option ``zero_dynamics_feedback`` (Ex 5.6.1, (5.6.11)-(5.6.17), docs/errata.md L15)
 -----------------------------------------------------------------------------------
 The printed controller of Ex 5.6.1 also feeds back z2 = x3 (k3 = -8) and adapts
 with the full 3 x 3 closed-loop matrix. adaptrack implements it when the

@@ -1,4 +1,4 @@
-r"""Algorithm III, Algorithm B (Theorem 5.3.2, (5.3.20)-(5.3.23); MATH.md errata 4, 9, 10, 16).
+r"""Algorithm III, Algorithm B (Theorem 5.3.2, (5.3.20)-(5.3.23); docs/errata.md L4, L9, L10, L16).
 
 Algorithm B is the pole-placement law of Algorithm II (:mod:`._pole_placement`) applied to
 the r-dimensional error of (5.3.11),
@@ -26,7 +26,7 @@ Choose a constant Hurwitz companion ``A2`` (r x r) with last row
 
 (erratum Z2: (5.3.23) prints the row index n and ``- d_(n-j+1)``; with r < n the row of D
 that is non-zero is the r-th, and the constant part is ``a2_j`` of A2's last row, as in
-MATH.md erratum 9 for (4.2.13).) The closed loop: ``A + b k(x)^T = A2 + b (D P2)_(r, .)
+docs/errata.md L9 for (4.2.13).) The closed loop: ``A + b k(x)^T = A2 + b (D P2)_(r, .)
 = A2 + D P2`` because D P2 has only its r-th row, and ``Z_p ptilde' = -Z_p phat' = -D P2 e``,
 so (5.3.11) becomes
 

@@ -5,7 +5,7 @@ With the transformation of the analysis, ``yhat = T(x, phat)`` (3.3.9),
 (the estimated decoupling matrix ``S_hat`` for several outputs, (5.4.4)):
 
     e   = yhat - Y_d,  Y_d = (y_d, y_d', ..., y_d^(r-1))            (3.3.18)
-    v   = y_d^(r) + k_1 e_1 + ... + k_r e_r                         (MATH.md gains)
+    v   = y_d^(r) + k_1 e_1 + ... + k_r e_r                         (docs/errata.md L1)
     u   = (v - alpha_hat) / beta_hat       or  S_hat^{-1} (v - alpha_hat)   (3.5.1)
 
 For several outputs e, v and Y_d stack per output and A1 is block diagonal,

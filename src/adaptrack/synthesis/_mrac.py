@@ -1,12 +1,12 @@
 r"""Algorithm I: state-space model reference adaptive control (Ch. 3, §3.4-3.7).
 
 Control law (3.3.11) / (3.5.1) with the estimates phat, e = yhat(x, phat) - Y_d
-(3.3.18), and, from the error model (MATH.md, (3.3.20))
+(3.3.18), and, from the error model ((3.3.20), docs/errata.md section L)
 
     e' = A1 e + Y_x ptilde + Y_p ptilde',  ptilde = p - phat,  ptilde' = -phat'    (3.3.20)
     Y_x = (d yhat/dx)(psi + sum_j psi0_j u_j),  Y_p = -(d yhat/d phat)  (3.3.13)-(3.3.14), (3.7.10)
 
-the adaptive law of Theorems 3.4.1/3.4.2 (signs corrected, MATH.md erratum 4):
+the adaptive law of Theorems 3.4.1/3.4.2 (signs corrected, docs/errata.md L4):
 
     phat' = + Gamma^{-1} Y_x^T P1^{-1} e                                   (3.4.2)
     P1'   = P1 A1^T + A1 P1 + Q1,   P1(0) = P0 > 0                          (3.4.3)

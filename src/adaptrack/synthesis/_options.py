@@ -1,7 +1,7 @@
 """Validation of synthesis options: one message template, every problem collected.
 
 Every synthesis function checks its options here before it builds anything.
-The rules (STYLE.md habit 7):
+The rules:
 
 - unknown option names are errors, with the allowed names and the closest
   match ("unknown option 'gama' for mrac (did you mean 'Gamma'?; allowed: ...)");

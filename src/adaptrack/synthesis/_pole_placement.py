@@ -1,4 +1,4 @@
-r"""Algorithm II: adaptive pole placement (thesis §4.2, Theorems 4.2.1-4.2.2; MATH.md errata 8-12).
+r"""Algorithm II: adaptive pole placement (§4.2, Theorems 4.2.1-4.2.2; docs/errata.md L8-L12).
 
 Under the extended matching conditions (Assumption 4.2.1) only ``yhat_n`` depends on
 phat, so ``Y_p = -(d yhat/d phat)`` (3.3.14) and ``D = Y_p Gamma^{-1} Y_x^T`` (4.2.9)

@@ -1,6 +1,6 @@
 """The reference model: gains of the companion error matrix A1 (3.3.2), (3.3.6)-(3.3.7).
 
-Sign convention (MATH.md, erratum 1), fixed once for all of adaptrack::
+Sign convention (docs/errata.md L1), fixed once for all of adaptrack::
 
     v = y_d^(n) + k_1 e_1 + k_2 e_2 + ... + k_n e_n
     A1 = A + b k^T = [[0, 1, 0, ..., 0],

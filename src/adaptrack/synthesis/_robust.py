@@ -14,7 +14,7 @@ design's adaptation matrix, and its Lyapunov function contains ``ptilde^T W^{-1}
 - ``mrac``, ``pole_placement``, ``input_output``: ``W = Gamma^{-1}`` (runtime symbols
   ``Gammainv_i_j``), ``V = ... + ptilde^T Gamma ptilde`` ((3.4.2), (4.2.5), (5.3.12c));
 - ``augmented_error``: ``W = Gamma`` (symbols ``Gamma_i_j``), ``V = ptilde^T Gamma^{-1}
-  ptilde + 2 m^T P m`` (MATH.md, Algorithm IV).
+  ptilde + 2 m^T P m`` (docs/augmented-error.md).
 
 With ``ptilde' = -phat'``, a change ``phat' = phat'_0 + Delta`` adds to V' the term
 
