@@ -28,7 +28,15 @@ Figures (ratios are measured in this process, against baselines run here):
 - ``warm_start_s``: a second fresh process on that (now warm) cache, from after
   the imports until the integrator has taken its first step (a run to
   t = 1e-3); ``*_with_imports_s`` add the interpreter start and the imports
-  (sympy, numpy, numba: about 0.5 s of it).
+  (sympy, numpy, numba: about 0.5 s of it);
+- the compiled floor (``floor.py``: the same closed loop typed by hand in numba,
+  minimal SciPy-identical RK45 / DOP853 loops, final state only), on its problem
+  (P1(0) = 10 I): ``floor_rk45_ms``, ``floor_dop853_ms``,
+  ``batch_floor_runs_per_second`` (DOP853, prange); ``ratio_to_floor`` is
+  adaptrack's best single run on that problem (with its 1001-point output grid)
+  over ``floor_dop853_ms``; ``batch_ratio_to_floor`` the floor's batch rate over
+  adaptrack's on that problem; ``batch_thread_scaling`` adaptrack's batch rate
+  on all threads over one thread.
 
 Absolute times drift with machine load; the ratios, measured back to back in one
 process, much less. Needs ``pip install -e '.[bench]'`` (python-control).
@@ -222,7 +230,84 @@ def measure(repeats: int, batch: int, log) -> dict:
         f"simulate_batch: {batch} runs in {batch_s:.2f} s = {batch / batch_s:.0f} runs/s "
         f"on {result['numba_threads']} threads ({statuses})"
     )
+    result.update(_floor_figures(plant, repeats, batch, log))
     return result
+
+
+def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
+    """adaptrack against the hand-written compiled floor, on the floor's problem."""
+    import floor
+    import numba
+
+    from adaptrack.sim import SimOptions, simulate, simulate_batch
+    from adaptrack.synthesis import mrac, sinusoid
+
+    figures = floor.measure(repeats, batch)
+    design = mrac(
+        plant,
+        poles=(-10.0,) * 4,
+        Gamma=floor.GAMMA,
+        P0=floor.P0,
+        a0=floor.A0,
+        phat0=floor.PHAT0,
+    )
+    ref, x0 = sinusoid(1.0, 8.0), (0.0,) * 4
+    best_ms, traj = None, None
+    for engine in ("specialized", "generic"):
+        options = SimOptions(rtol=RTOL, atol=ATOL, engine=engine)
+
+        def one(options=options):
+            return simulate(
+                design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0, options=options
+            )
+
+        one()
+        seconds, run = best(one, max(5 * repeats, 10))
+        figures[f"floor_problem_{engine}_ms"] = seconds * 1e3
+        if best_ms is None or seconds * 1e3 < best_ms:
+            best_ms, traj = seconds * 1e3, run
+    z_floor, nfev_floor, _, _ = floor.run("rk45")
+    figures.update(
+        floor_problem_nfev=traj.nfev,
+        floor_rk45_nfev=nfev_floor,
+        ratio_to_floor=best_ms / figures["floor_dop853_ms"],
+        max_abs_x_difference_vs_floor_rk45=float(np.abs(traj.x[-1] - z_floor[:4]).max()),
+    )
+    phat0s = floor.random_phat0s(batch)
+    options = SimOptions(rtol=RTOL, atol=ATOL)
+
+    def many():
+        return simulate_batch(
+            design,
+            reference=ref,
+            t_final=T_FINAL,
+            t_eval=T_EVAL,
+            x0=[x0] * batch,
+            phat0=phat0s,
+            options=options,
+        )
+
+    many()
+    threads = numba.get_num_threads()
+    batch_s, _ = best(many, 2)
+    numba.set_num_threads(1)
+    try:
+        one_thread_s, _ = best(many, 1)
+    finally:
+        numba.set_num_threads(threads)
+    figures.update(
+        floor_problem_batch_runs_per_second=batch / batch_s,
+        batch_ratio_to_floor=figures["batch_floor_runs_per_second"] / (batch / batch_s),
+        batch_thread_scaling=one_thread_s / batch_s,
+    )
+    log(
+        f"floor: RK45 {figures['floor_rk45_ms']:.2f} ms, DOP853 {figures['floor_dop853_ms']:.2f}"
+        f" ms, batch {figures['batch_floor_runs_per_second']:.0f} runs/s; adaptrack on the "
+        f"floor's problem {best_ms:.2f} ms (ratio {figures['ratio_to_floor']:.2f}), batch "
+        f"{batch / batch_s:.0f} runs/s (ratio {figures['batch_ratio_to_floor']:.2f}, "
+        f"threads scaling {figures['batch_thread_scaling']:.2f}x)"
+    )
+    return figures
 
 
 def main() -> None:
@@ -242,6 +327,9 @@ def main() -> None:
             "batch_runs_per_second",
             "first_run_s",
             "warm_start_s",
+            "ratio_to_floor",
+            "batch_ratio_to_floor",
+            "batch_thread_scaling",
         ):
             value = result[key]
             print(f"{key}: {'n/a' if value is None else f'{value:.3g}'}")
