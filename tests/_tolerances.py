@@ -37,6 +37,11 @@ Values
   report prints 3-4 digits). Numbers below 1e-9 (tail errors of exact runs, rises of V
   of 1e-19) are at the solver's own noise level; an absolute 1e-9 ignores their
   rounding-level motion and cannot move a verdict: no claim threshold is below 1e-6.
+- ``PINNED_UNFINISHED_REL``: numbers of a run that did not finish (a divergence) are
+  measured up to where its state crossed the bound; the instability amplifies any
+  perturbation of the law (Algorithm III integrating P1 instead of P1^-1, a change at
+  1e-9, moves the tail error of ex5_6_1's diverging sweep point Gamma = 1, P1(0) = 10 I
+  by 5e-4 relative), while its verdict rests on the stop itself. They are pinned to 1 %.
 - The codegen and simulation tolerances (``tests/codegen/_tol.py``) and those of the
   synthesis helpers (``tests/synthesis/_support.py``) are still defined there.
 """
@@ -48,3 +53,4 @@ ROUNDING_ATOL = 1e-12
 CLOSED_FORM_FACTOR = 100.0
 PINNED_REL = 1e-6
 PINNED_ABS = 1e-9
+PINNED_UNFINISHED_REL = 1e-2

@@ -69,6 +69,7 @@ def collect(names: list[str] | None = None) -> dict[str, Any]:
                 "Gamma": p.Gamma,
                 "P0_scale": p.P0_scale,
                 "status": p.run.status,
+                "complete": p.run.metrics.complete,
                 "rms_e1_tail": p.run.metrics.rms_e1_tail,
                 "max_abs_e1_tail": p.run.metrics.max_abs_e1_tail,
                 "verdicts": {k: str(v) for k, v in p.verdicts.items()},
@@ -89,11 +90,15 @@ def close(a: Any, b: Any, *, rel: float, abs_: float) -> bool:
 
 
 def main() -> int:
-    from _tolerances import PINNED_ABS, PINNED_REL
+    from _tolerances import PINNED_ABS, PINNED_REL, PINNED_UNFINISHED_REL
 
     data = {
         "comment": "written by tests/scenarios/pin_verdicts.py; review every change",
-        "tolerance": {"rel": PINNED_REL, "abs": PINNED_ABS},
+        "tolerance": {
+            "rel": PINNED_REL,
+            "abs": PINNED_ABS,
+            "rel_unfinished_runs": PINNED_UNFINISHED_REL,
+        },
         "scenarios": collect(),
     }
     PINNED.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n", encoding="utf-8")

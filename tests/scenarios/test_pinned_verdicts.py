@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from _tolerances import PINNED_ABS, PINNED_REL
+from _tolerances import PINNED_ABS, PINNED_REL, PINNED_UNFINISHED_REL
 from adaptrack.scenarios import Role, Verdict, bundled_scenarios
 from scenarios.pin_verdicts import PINNED, close, collect
 
@@ -29,16 +29,34 @@ def pinned() -> dict:
 
 
 def test_the_file_states_the_tolerance_the_test_uses(pinned):
-    assert pinned["tolerance"] == {"rel": PINNED_REL, "abs": PINNED_ABS}
+    assert pinned["tolerance"] == {
+        "rel": PINNED_REL,
+        "abs": PINNED_ABS,
+        "rel_unfinished_runs": PINNED_UNFINISHED_REL,
+    }
     assert sorted(pinned["scenarios"]) == sorted(bundled_scenarios())
 
 
-def _diff(expected: dict, got: dict, where: str) -> list[str]:
+def _unfinished_labels(numbers: dict) -> set[str]:
+    """Labels of the runs that did not finish (``.../unfinished/<label>`` leaves)."""
+    parts = [k.split("/") for k in numbers]
+    return {p[i + 1] for p in parts for i in range(len(p) - 1) if p[i] == "unfinished"}
+
+
+def _diff(expected: dict, got: dict, where: str, *, loose: bool = False) -> list[str]:
+    """Differences beyond the tolerance; a leaf of a run that did not finish (its label
+    in the path, or ``loose``) is compared to ``PINNED_UNFINISHED_REL``."""
     problems = []
+    stopped = _unfinished_labels(expected)
     for key in sorted(set(expected) | set(got)):
+        rel = (
+            PINNED_UNFINISHED_REL
+            if loose or set(key.split("/")) & stopped
+            else PINNED_REL
+        )
         if key not in got or key not in expected:
             problems.append(f"{where}/{key}: pinned {expected.get(key)!r}, got {got.get(key)!r}")
-        elif not close(got[key], expected[key], rel=PINNED_REL, abs_=PINNED_ABS):
+        elif not close(got[key], expected[key], rel=rel, abs_=PINNED_ABS):
             problems.append(f"{where}/{key}: pinned {expected[key]!r}, got {got[key]!r}")
     return problems
 
@@ -58,7 +76,8 @@ def test_verdicts_and_numbers_are_the_pinned_ones(pinned, name):
     assert len(got["sensitivity"]) == len(want["sensitivity"])
     for i, (g, exp) in enumerate(zip(got["sensitivity"], want["sensitivity"], strict=True)):
         flat = {k: v for k, v in exp.items() if k != "verdicts"}
-        problems += _diff(flat, {k: v for k, v in g.items() if k != "verdicts"}, f"sweep[{i}]")
+        rest = {k: v for k, v in g.items() if k != "verdicts"}
+        problems += _diff(flat, rest, f"sweep[{i}]", loose=not exp["complete"])
         if g["verdicts"] != exp["verdicts"]:
             problems.append(f"sweep[{i}] verdicts: pinned {exp['verdicts']}, got {g['verdicts']}")
     assert not problems, "\n".join(problems)
@@ -106,3 +125,9 @@ def test_the_comparison_catches_a_moved_number_and_a_missing_one():
         "x/a: pinned 1.0, got 1.000002"
     ]
     assert len(_diff(want, {"a": 1.0, "b": "SINGULAR"}, "x")) == 2
+    # the numbers of a run that did not finish are compared to 1 %
+    stopped = {"m/r": 100.0, "unfinished/r": 3.5, "m/s": 1.0}
+    assert _diff(stopped, {"m/r": 100.5, "unfinished/r": 3.5, "m/s": 1.0}, "x") == []
+    assert _diff(stopped, {"m/r": 102.0, "unfinished/r": 3.5, "m/s": 1.0}, "x") != []
+    assert _diff(stopped, {"m/r": 100.0, "unfinished/r": 3.51, "m/s": 1.0}, "x") == []
+    assert _diff(stopped, {"m/r": 100.0, "unfinished/r": 3.5, "m/s": 1.001}, "x") != []
