@@ -49,11 +49,7 @@ def _diff(expected: dict, got: dict, where: str, *, loose: bool = False) -> list
     problems = []
     stopped = _unfinished_labels(expected)
     for key in sorted(set(expected) | set(got)):
-        rel = (
-            PINNED_UNFINISHED_REL
-            if loose or set(key.split("/")) & stopped
-            else PINNED_REL
-        )
+        rel = PINNED_UNFINISHED_REL if loose or set(key.split("/")) & stopped else PINNED_REL
         if key not in got or key not in expected:
             problems.append(f"{where}/{key}: pinned {expected.get(key)!r}, got {got.get(key)!r}")
         elif not close(got[key], expected[key], rel=rel, abs_=PINNED_ABS):
