@@ -1,4 +1,4 @@
-"""Each layer imports only the layers before it (ARCHITECTURE.md), checked on the source."""
+"""Each layer imports only the layers before it, checked on the source."""
 
 from __future__ import annotations
 

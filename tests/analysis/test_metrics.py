@@ -178,7 +178,7 @@ def test_single_sample_has_no_rms():
 
 
 def test_a_run_stopped_at_its_first_sample_is_not_perfect():
-    # the case: an Algorithm II run stopped at t = 0.0044 s keeps its t = 0 sample
+    # the reported case: an Algorithm II run stopped at t = 0.0044 s keeps its t = 0 sample
     # with e1(0) = 0 and u(0) = 0; it must not read max_abs_e1 = 0, control_effort = 0
     traj = _traj(np.array([0.0]), np.array([0.0]), status=Status.SINGULAR, reason="beta_hat -> 0")
     traj = dataclasses.replace(traj, t_stop=0.0044)

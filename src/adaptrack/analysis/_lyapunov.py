@@ -1,7 +1,7 @@
 """Does the Lyapunov function V decrease along a simulated run?
 
 A design is correct only if its V(t) does not increase along closed-loop runs
-(ARCHITECTURE.md). Numerically V is a smooth function of an integrated state
+Numerically V is a smooth function of an integrated state
 that carries a local error of the order of the solver tolerance, so the check
 allows a slack tied to that tolerance (``docs/metrics.md``).
 """
