@@ -116,7 +116,8 @@ def test_every_run_failing_at_t0_exits_2_with_the_reason(tmp_path: Path, capsys)
     assert err[0].startswith("[sdiv 1/1] fixed: NON_FINITE at t = 0")
     assert err[1] == (
         "adaptrack: error: every run stopped at t = 0 (first: fixed: NON_FINITE: a NaN/inf in "
-        "the closed-loop derivative at t = 0); check x0 and the model's domain"
+        "the closed-loop derivative at t = 0 (state at the stop: x1 = 0, x2 = 0)); check x0 "
+        "and the model's domain"
     )
     assert list((tmp_path / "out").iterdir()) == []  # nothing half-written
 

@@ -7,13 +7,12 @@ form, which fixes when a domain bound or an event is crossed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from adaptrack import Plant
+from adaptrack import ModelError, Plant
 from adaptrack.sim import (
     DEFAULT_MEMORY_BUDGET,
     MAX_GRID_POINTS,
@@ -32,13 +31,6 @@ from adaptrack.sim import (
 from codegen._zoo import EMPTY, cache_dir, singular
 
 T = sp.Symbol("t", real=True)
-
-
-@dataclass(frozen=True, kw_only=True)
-class _WithDomain(Plant):
-    """A plant with the declared-domain attribute (the model layer's contract)."""
-
-    domain: tuple = ()
 
 
 def _falling():
@@ -74,14 +66,16 @@ STEPS = SimOptions(max_step=H)
 
 
 def _domain_plant(design, label="x > 0", shift=0.0):
+    """The design's plant with the declared domain ``x - shift > 0`` (``Plant.domain``)."""
     p = design.plant
     (x,) = p.states
-    return _WithDomain(
+    return Plant(
         name=p.name,
         states=p.states,
         inputs=p.inputs,
         rhs=p.rhs,
         outputs=p.outputs,
+        operating_point=(shift + 1.0,),
         domain=((label, x - shift),),
     )
 
@@ -120,13 +114,17 @@ def test_initial_state_outside_the_domain_is_refused():
 
 
 def test_a_malformed_domain_is_refused():
-    design, kw = _falling()
+    design, _ = _falling()
     p = design.plant
-    bad = _WithDomain(
-        name=p.name, states=p.states, inputs=p.inputs, rhs=p.rhs, outputs=p.outputs, domain=("x",)
-    )
-    with pytest.raises(SimulationOptionsError, match="domain entries must be"):
-        simulate(design, bad, t_final=1.0, x0=[1.0], backend="numpy", **kw)
+    with pytest.raises(ModelError, match="domain entries must be"):
+        Plant(
+            name=p.name,
+            states=p.states,
+            inputs=p.inputs,
+            rhs=p.rhs,
+            outputs=p.outputs,
+            domain=("x",),
+        )
 
 
 # ----------------------------------------------------------------------------- events
