@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from _tolerances import CLOSED_FORM_FACTOR, SCIPY_KINK_RTOL, SCIPY_NFEV_SLACK, SCIPY_RTOL
 from adaptrack.sim import SimOptions, simulate
-from codegen._tol import CLOSED_FORM_FACTOR, SCIPY_KINK_RTOL, SCIPY_NFEV_SLACK, SCIPY_RTOL
 from codegen._zoo import (
     cache_dir,
     double_integrator,

@@ -14,11 +14,11 @@ import pytest
 import sympy as sp
 
 import adaptrack
+from _tolerances import KERNEL_RTOL
 from adaptrack import Plant
 from adaptrack.codegen import CodegenError, compile_kernels
 from adaptrack.codegen._cache import write_atomic
 from adaptrack.sim import simulate
-from codegen._tol import KERNEL_RTOL
 from codegen._zoo import B_CONST, EMPTY, T, cache_dir, scalar_adaptive, van_der_pol
 
 SEED = 20261212

@@ -8,6 +8,7 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _tolerances import ESTIMATE_RTOL
 from adaptrack import ModelError
 from adaptrack.decentralized import (
     design_decentralized,
@@ -18,7 +19,6 @@ from adaptrack.decentralized import (
     matched_interconnections,
 )
 from decentralized._systems import oscillator_pair, t
-from decentralized._tol import ESTIMATE_RTOL
 
 y, y1, y2 = sp.symbols("y y1 y2", real=True)
 

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _tolerances import DRE_RTOL, RICCATI_RTOL
 from adaptrack import ModelError
 from adaptrack.decentralized import (
     design_decentralized,
@@ -17,7 +18,6 @@ from adaptrack.decentralized import (
     solve_differential,
 )
 from decentralized._systems import scalar_pair, single
-from decentralized._tol import DRE_RTOL, RICCATI_RTOL
 
 
 def _scalar_p(a: float, b: float, alpha: float, w: float) -> float:

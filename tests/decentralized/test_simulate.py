@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from _tolerances import ODE_RTOL
 from adaptrack import ModelError
 from adaptrack.decentralized import (
     closed_loop,
@@ -16,7 +17,6 @@ from adaptrack.decentralized import (
     simulate_decentralized,
 )
 from decentralized._systems import oscillator_pair, scalar_pair, single
-from decentralized._tol import ODE_RTOL
 
 
 def test_linear_run_against_the_matrix_exponential():

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
+from _tolerances import PIN_ATOL
 from adaptrack.robots import load_robot
-from robots._tol import PIN_ATOL
 
 # p = [alpha, beta, epsilon, gamma] = [6.7, 3.4, 3, 0] (after (6.4.52)), e2 = g / l1 = 9.8 / 0.5
 ALPHA, BETA, EPS, GAMMA = sp.Rational(67, 10), sp.Rational(17, 5), sp.Integer(3), sp.Integer(0)

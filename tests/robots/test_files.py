@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from _tolerances import PIN_ATOL, PIN_RTOL
 from adaptrack import ModelFileError
 from adaptrack.robots import bundled_robots, load_robot, parse_robot
 from robots._pin import dynamics, pin
-from robots._tol import PIN_ATOL, PIN_RTOL
 
 # A 3-joint arm in DH form (a PUMA-like shoulder: alpha = pi/2, offsets, a prismatic joint)
 DH = """

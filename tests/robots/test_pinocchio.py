@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _tolerances import BASE_RTOL, PIN_ATOL, PIN_RTOL
 from adaptrack.robots import from_urdf as adaptrack_from_urdf
 from adaptrack.robots import load_robot
 from robots._pin import dynamics, from_manipulator, from_urdf, standard_parameters
-from robots._tol import BASE_RTOL, PIN_ATOL, PIN_RTOL
 
 DATA = Path(__file__).parent / "data"
 _ERD = "cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"

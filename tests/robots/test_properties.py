@@ -10,9 +10,9 @@ import pytest
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
+from _tolerances import FD_ATOL, FD_STEP, PIN_ATOL, PIN_RTOL
 from adaptrack.robots import Joint, Link, Manipulator, from_urdf, load_robot, rotation_rpy
 from robots._pin import dynamics, from_manipulator
-from robots._tol import FD_ATOL, FD_STEP, PIN_ATOL, PIN_RTOL
 
 DATA = Path(__file__).parent / "data"
 

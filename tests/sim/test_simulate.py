@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from _tolerances import BACKEND_RTOL
 from adaptrack.sim import (
     SimOptions,
     SimulationError,
@@ -16,7 +17,6 @@ from adaptrack.sim import (
     Trajectory,
     simulate,
 )
-from codegen._tol import BACKEND_RTOL
 from codegen._zoo import (
     T,
     cache_dir,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from _tolerances import BACKEND_RTOL, BATCH_ATOL
 from adaptrack.sim import SimOptions, SimulationError, Status, simulate, simulate_batch
-from codegen._tol import BACKEND_RTOL, BATCH_ATOL
 from codegen._zoo import cache_dir, scalar_adaptive
 
 SEED = 7

@@ -1,17 +1,6 @@
-"""Shared helpers of the synthesis tests: tolerances and a chain-rule evaluator.
+"""Shared helpers of the synthesis tests: a chain-rule evaluator.
 
-Tolerances (why each value):
-
-- ``CHAIN_RTOL``: a time derivative computed by the chain rule from a Design's
-  compiled expressions is compared with the same quantity written by hand
-  (thesis formulas with the errata corrected). Both are double-precision
-  evaluations of the same mathematics through different expression trees of at
-  most a few hundred operations; with gains up to 1e4 (Ex 6.3.1) cancellation
-  costs a few digits, so the two agree to ~1e-12 relative to the size of the
-  terms. 1e-9 relative to that size leaves a wide margin and still catches any
-  wrong sign or factor (those are O(1) relative).
-- ``LYAPUNOV_ATOL``: V' must be <= 0; it is compared with 0 relative to the
-  size of its terms, with the same 1e-9.
+Tolerances: ``tests/_tolerances.py``.
 """
 
 from __future__ import annotations
@@ -21,8 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 import sympy as sp
 
-CHAIN_RTOL = 1e-9
-LYAPUNOV_RTOL = 1e-9
+from _tolerances import CHAIN_RTOL
 
 
 def close(a, b, *, scale: float, rtol: float = CHAIN_RTOL) -> bool:

@@ -11,6 +11,7 @@ import pytest
 import scipy.linalg
 import sympy as sp
 
+from _tolerances import LYAPUNOV_RTOL
 from adaptrack import analyze, load_model
 from adaptrack.analysis import lyapunov_check
 from adaptrack.model import Plant
@@ -22,7 +23,7 @@ from adaptrack.synthesis import (
     augmented_error_initial_state,
     sinusoid,
 )
-from synthesis._support import LYAPUNOV_RTOL, Loop, close, reference_point
+from synthesis._support import Loop, close, reference_point
 
 SEED = 4_3_2024
 POINTS = 8

@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from _tolerances import LYAPUNOV_RTOL
 from adaptrack import analyze, load_model
 from adaptrack.model import Plant
 from adaptrack.synthesis import OptionsError, SynthesisError, constant, input_output, sinusoid
-from synthesis._support import LYAPUNOV_RTOL, Loop, close, random_spd, reference_point
+from synthesis._support import Loop, close, random_spd, reference_point
 
 SEED = 5061
 POINTS = 6

@@ -16,12 +16,13 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.linalg import solve_continuous_lyapunov
 
+from _tolerances import LYAPUNOV_RTOL
 from adaptrack import analyze, load_model
 from adaptrack.analysis import lyapunov_check
 from adaptrack.model import Plant
 from adaptrack.sim import SimOptions, simulate
 from adaptrack.synthesis import OptionsError, SynthesisError, input_output, sinusoid
-from synthesis._support import LYAPUNOV_RTOL, Loop, close, reference_point
+from synthesis._support import Loop, close, reference_point
 
 SEED = 53020
 POINTS = 6

@@ -22,6 +22,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
+from _tolerances import LYAPUNOV_RTOL
 from adaptrack import analyze, load_model
 from adaptrack.analysis import lyapunov_check
 from adaptrack.cli import main
@@ -35,7 +36,7 @@ from adaptrack.synthesis import (
     input_output,
     sinusoid,
 )
-from synthesis._support import LYAPUNOV_RTOL, Loop, close, random_spd, reference_point
+from synthesis._support import Loop, close, random_spd, reference_point
 
 PLANT_FILE = Path(__file__).parent / "plants_io" / "mimo_io.toml"
 SEED = 5508

@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from _tolerances import LYAPUNOV_RTOL
 from adaptrack import analyze, load_model
 from adaptrack.model import Plant
 from adaptrack.synthesis import companion_matrix, mrac, sinusoid
-from synthesis._support import LYAPUNOV_RTOL, Loop, close, random_spd, reference_point
+from synthesis._support import Loop, close, random_spd, reference_point
 
 SEED = 20240611
 POINTS = 6

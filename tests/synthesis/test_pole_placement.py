@@ -13,6 +13,7 @@ import pytest
 import sympy as sp
 from scipy.linalg import solve_continuous_lyapunov
 
+from _tolerances import LYAPUNOV_RTOL
 from adaptrack import analyze, load_model
 from adaptrack.analysis import lyapunov_check
 from adaptrack.model import Plant
@@ -24,7 +25,7 @@ from adaptrack.synthesis import (
     pole_placement,
     sinusoid,
 )
-from synthesis._support import LYAPUNOV_RTOL, Loop, close, reference_point
+from synthesis._support import Loop, close, reference_point
 
 SEED = 20240612
 POINTS = 6
