@@ -1,6 +1,6 @@
 """The symbolic plant model ``x' = f(x, p) + g(x, p) u, y = h(x)``.
 
-Notation (MATH.md, thesis Assumptions 3.3.1 and 3.7.1)::
+Notation (thesis Assumptions 3.3.1 and 3.7.1; docs/errata.md)::
 
     x' = F(x, u, p) = f(x, p) + g(x, p) u,      y = h(x)
     f(x, p) = f0(x) + psi(x) p                  (n x q matrix psi)
