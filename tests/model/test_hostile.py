@@ -323,7 +323,7 @@ def test_a_long_sum_is_built_in_one_step_and_equals_the_sum_term_by_term():
 
 
 def test_second_differences_of_affine_and_non_affine_functions():
-    from adaptrack.model._plant import _second_difference_vanishes
+    from adaptrack.model._affine import _second_difference_vanishes
 
     x, u, p, q = sp.symbols("x u p q", real=True)
     # affine in u and in p, bilinear p*u: every second difference in (u, u), (p, p) is zero
