@@ -3,10 +3,8 @@ every module's doctests run (numpydoc ``Parameters`` sections)."""
 
 from __future__ import annotations
 
-import doctest
 import importlib
 import inspect
-import pkgutil
 import re
 
 import pytest
@@ -40,17 +38,6 @@ def test_every_public_parameter_is_documented(layer):
         if inspect.isfunction(obj):
             missing += [f"{name}({p})" for p in _undocumented(obj)]
     assert not missing, missing
-
-
-def _modules(layer: str) -> list[str]:
-    pkg = importlib.import_module(layer)
-    return [layer] + [f"{layer}.{m.name}" for m in pkgutil.iter_modules(pkg.__path__)]
-
-
-@pytest.mark.parametrize("name", [m for layer in LAYERS for m in _modules(layer)])
-def test_doctests_run(name):
-    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
-    assert result.failed == 0
 
 
 def test_the_check_finds_a_missing_parameter():

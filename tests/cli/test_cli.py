@@ -141,6 +141,11 @@ def test_list_and_reproduce(tmp_path: Path, capsys):
     for role in ("thesis", "adaptrack", "variant"):
         n = sum(c["role"] == role for c in claims)
         assert f"<li><b>{role}</b>: {n} (" in page
+    # one self-contained page: nothing fetched, no scripts, a section per scenario
+    assert 'src="http' not in page and "<script" not in page
+    for name in pinned:
+        assert f'id="{name}"' in page
+    assert "Analysis of the bundled plants" in page and "Sensitivity to the settings" in page
 
 
 def test_console_script_module_entry():

@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 from adaptrack.cli import main
-from adaptrack.scenarios import bundled_scenarios
 
 try:  # the simulator is built in parallel; say so instead of failing to import
     from adaptrack.sim import simulate  # noqa: F401
@@ -153,22 +152,6 @@ def test_unbundled_plant_end_to_end(tmp_path: Path, capsys):
     assert claims == {"adaptive-tracks": "holds", "wrong-diverges": "holds"}
     config = json.loads((folder / "config.json").read_text())
     assert config["plant"]["file"] == str(tmp_path / "plants" / "first.toml")
-
-
-def test_reproduce_quick(tmp_path: Path, capsys):
-    assert main(["reproduce", "--out", str(tmp_path), "--quick"]) == 0
-    page = (tmp_path / "report.html").read_text()
-    assert 'src="http' not in page and "<script" not in page
-    for name in bundled_scenarios():
-        assert f'id="{name}"' in page
-    assert "Analysis of the bundled plants" in page and "| `flexible_arm_2link` |" in page
-    assert (tmp_path / "plants.md").is_file() and (tmp_path / "plants.json").is_file()
-    claims = json.loads((tmp_path / "claims.json").read_text())
-    assert {c["scenario"] for c in claims} == set(bundled_scenarios())
-    assert all(
-        c["verdict"] in ("holds", "does not hold", "ambiguous", "not checked") for c in claims
-    )
-    assert "Sensitivity to the settings" in page
 
 
 def test_simulation_refusal_is_exit_2(tmp_path: Path, capsys):

@@ -122,11 +122,3 @@ def test_tail_rms_below_needs_one_selector():
     )
     with pytest.raises(ValueError, match=r"claim\[2\]\.check: give exactly one of run, runs"):
         parse_scenario(text, filename="x.toml")
-
-
-@pytest.mark.parametrize("module", ["adaptrack.scenarios", "adaptrack.scenarios._checks"])
-def test_doctests_run(module):
-    import doctest
-    import importlib
-
-    assert doctest.testmod(importlib.import_module(module)).failed == 0

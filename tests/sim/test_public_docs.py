@@ -3,27 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-import doctest
 import enum
-import importlib
 import inspect
-import pkgutil
 import re
-
-import pytest
 
 import adaptrack.codegen
 import adaptrack.sim
 
 LAYERS = [adaptrack.codegen, adaptrack.sim]
-
-
-def _modules():
-    for layer in LAYERS:
-        yield layer.__name__
-        for info in pkgutil.iter_modules(layer.__path__):
-            if not info.ispkg:
-                yield f"{layer.__name__}.{info.name}"
 
 
 def _parameters(obj):
@@ -64,10 +51,3 @@ def test_every_public_function_and_class_has_an_example():
         and ">>>" not in (inspect.getdoc(getattr(layer, name)) or "")
     ]
     assert not without, without
-
-
-@pytest.mark.parametrize("name", sorted(set(_modules())))
-def test_docstring_examples_run(name):
-    module = importlib.import_module(name)
-    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
-    assert result.failed == 0

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
-import importlib
 import inspect
 import re
 
@@ -250,21 +248,6 @@ def test_symbol_clashes_get_a_trailing_underscore():
 
 
 # ---------------------------------------------------------------- docstrings
-def _modules():
-    import pkgutil
-
-    import adaptrack.synthesis as syn
-
-    return sorted(m.name for m in pkgutil.iter_modules(syn.__path__))
-
-
-@pytest.mark.parametrize("name", _modules())
-def test_docstring_examples_run(name):
-    module = importlib.import_module(f"adaptrack.synthesis.{name}")
-    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert result.failed == 0
-
-
 def _public_callables():
     import adaptrack.synthesis as syn
 

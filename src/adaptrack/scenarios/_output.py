@@ -246,6 +246,13 @@ def write_results(result: ScenarioResult, out_dir: str | Path) -> Path:
 
     The files are written into a temporary sibling folder that replaces the run
     folder only once every file is complete.
+
+    Parameters
+    ----------
+    result
+        The scenario's runs, metrics and claim verdicts (:func:`run_scenario`).
+    out_dir
+        The folder that receives ``<scenario name>/``; created if missing.
     """
     final = Path(out_dir) / result.scenario.name
     final.parent.mkdir(parents=True, exist_ok=True)

@@ -145,6 +145,8 @@ def augmented_error(
         Initial estimates (default: the true values).
     analysis
         ``analyze(plant)`` if already computed.
+    **unknown
+        Rejected: any other keyword is an :class:`OptionsError`.
 
     Returns
     -------
