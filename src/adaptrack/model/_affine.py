@@ -13,7 +13,7 @@ import random
 import mpmath
 import sympy as sp
 
-from ._expr import evaluate, noise, vanishes_at
+from ._evaluate import evaluate, noise, vanishes_at
 
 __all__: list[str] = []
 
@@ -51,7 +51,7 @@ def _is_zero(expr: sp.Expr) -> bool:
     non-zero value settles it (the common case for non-affine terms); an
     expression that vanishes at all three is zero with probability one (it is
     analytic), e.g. sin^2 + cos^2 - 1. The evaluation
-    (:func:`~._expr.vanishes_at`) takes each distinct subexpression once and
+    (:func:`~._evaluate.vanishes_at`) takes each distinct subexpression once and
     is bounded, so a deep chain-rule derivative costs little; a point where it
     cannot evaluate counts as non-zero.
     """
@@ -103,7 +103,7 @@ def _second_difference_vanishes(expr: sp.Expr, a: sp.Symbol, b: sp.Symbol) -> bo
     the analytic functions of the expression language), and for random steps a
     non-zero second derivative gives a non-zero difference with probability one. The
     points and steps are multiples of 1/1024, so every shifted point is exact and an
-    affine ``f`` gives only rounding noise (:func:`~._expr.vanishes_at`'s two-precision
+    affine ``f`` gives only rounding noise (:func:`~._evaluate.vanishes_at`'s two-precision
     test). None when ``f`` cannot be evaluated at a point.
     """
     rng = random.Random(20260101)
