@@ -16,6 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..scenarios._compare import TABLE_COLUMNS
 from ._figures import (
     error_figure,
     estimate_figure,
@@ -33,22 +34,6 @@ if TYPE_CHECKING:
     from ..scenarios import Comparison
 
 __all__ = ["comparison_figures", "write_comparison"]
-
-#: columns of the HTML table (the vectors and the reason are left to the JSON)
-_SHOWN = (
-    "label",
-    "design",
-    "status",
-    "rms_e1",
-    "max_abs_e1",
-    "rms_e1_tail",
-    "max_abs_e1_tail",
-    "iae",
-    "control_effort",
-    "settling_time",
-    "final_parameter_error",
-    "lyapunov_ok",
-)
 
 
 def comparison_figures(comp: Comparison) -> dict[str, Figure]:
@@ -81,8 +66,8 @@ def comparison_figures(comp: Comparison) -> dict[str, Figure]:
 def _page(comp: Comparison, pngs: dict[str, bytes]) -> str:
     from ._figures import png_data_uri
 
-    rows = [[r[k] for k in _SHOWN] for r in comp.rows]
-    metrics = table(_SHOWN, rows, numeric=set(range(3, len(_SHOWN))))
+    rows = [[r[k] for k in TABLE_COLUMNS] for r in comp.rows]
+    metrics = table(TABLE_COLUMNS, rows, numeric=set(range(3, len(TABLE_COLUMNS))))
     body = [
         f"<p>Scenario <code>{_e(comp.scenario.name)}</code>"
         f"{' (quick)' if comp.scenario.quick else ''}; tail = the last 20 % of the run; "

@@ -47,8 +47,8 @@ COLUMNS: tuple[str, ...] = (
     "lyapunov_ok",
     "lyapunov_max_increase",
 )
-#: columns of the Markdown table (the vectors and the reason are left to the JSON)
-_SHOWN = (
+#: columns of the Markdown and HTML tables (the vectors and the reason are left to the JSON)
+TABLE_COLUMNS = (
     "label",
     "design",
     "status",
@@ -156,13 +156,15 @@ class Comparison:
             "",
             f"Scenario `{self.scenario.name}`; tail = the last 20 % of the run.",
             "",
-            "| " + " | ".join(_SHOWN) + " |",
+            "| " + " | ".join(TABLE_COLUMNS) + " |",
             "|"
-            + "|".join("---" if k in ("label", "design", "status") else "---:" for k in _SHOWN)
+            + "|".join(
+                "---" if k in ("label", "design", "status") else "---:" for k in TABLE_COLUMNS
+            )
             + "|",
         ]
         for r in self.rows:
-            lines.append("| " + " | ".join(_fmt(r[k]) for k in _SHOWN) + " |")
+            lines.append("| " + " | ".join(_fmt(r[k]) for k in TABLE_COLUMNS) + " |")
         if self.result.claims:
             lines += ["", "| claim | verdict | numbers |", "|---|---|---|"]
             for c in self.result.claims:
