@@ -59,13 +59,14 @@ def test_no_shipped_file_names_a_file_outside_the_repository():
 
 
 def test_the_pattern_catches_what_it_is_for():
-    notes = "MATH" + ".md"
+    # pieces joined at run time, so that no line of this file names what it forbids
+    notes, text, shared, machine = "MATH" + ".md", "thesis" + ".txt", ".." + "/shared", "/" + "work"
     for bad in (
         f"see {notes} erratum 4",
-        "(thesis.txt lines 1041-1098)",
-        "../shared/design",
+        f"({text} lines 1041-1098)",
+        f"{shared}/design",
         "section 4.5 (lines ~1620)",
-        "/work/main/src",
+        f"{machine}/main/src",
     ):
         assert FORBIDDEN.search(bad), bad
     for good in ("docs/errata.md L4", "(3.4.2)", "Fig. 7.4.1", "src/adaptrack/model"):
