@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from _contracts import METRIC_KEYS
 from adaptrack.cli import main
 
 try:  # the simulator is built in parallel; say so instead of failing to import
@@ -14,23 +15,6 @@ try:  # the simulator is built in parallel; say so instead of failing to import
 except ImportError:  # pragma: no cover
     pytest.skip("adaptrack.sim.simulate is not available yet", allow_module_level=True)
 
-METRIC_KEYS = {
-    "label",
-    "design",
-    "status",
-    "status_reason",
-    "complete",
-    "t_stop",
-    "rms_e1",
-    "rms_e1_tail",
-    "max_abs_e1_tail",
-    "control_effort",
-    "final_phat",
-    "true_p",
-    "lyapunov_checked",
-    "lyapunov_max_increase",
-    "lyapunov_ok",
-}
 FIRST_ORDER = """
 name = "first_order"
 title = "x' = a x + u"

@@ -11,30 +11,13 @@ import sys
 from pathlib import Path
 
 import adaptrack
+from _contracts import METRIC_KEYS
 from adaptrack.report import write_run_report
 from adaptrack.report._figures import scenario_figures
 from adaptrack.report._html import html_document, scenario_section
 from adaptrack.scenarios import SensitivityPoint, write_results
 from adaptrack.scenarios._specs import SensitivitySpec
 from scenarios.fakes import fake_result
-
-METRIC_KEYS = {
-    "label",
-    "design",
-    "status",
-    "status_reason",
-    "complete",
-    "t_stop",
-    "rms_e1",
-    "rms_e1_tail",
-    "max_abs_e1_tail",
-    "control_effort",
-    "final_phat",
-    "true_p",
-    "lyapunov_checked",
-    "lyapunov_max_increase",
-    "lyapunov_ok",
-}
 
 
 def test_run_folder_contract(tmp_path: Path):
