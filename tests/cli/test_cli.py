@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -140,9 +141,9 @@ def test_list_and_reproduce(tmp_path: Path, capsys):
     # the summary states the three tallies of claims.json
     for role in ("thesis", "adaptrack", "variant"):
         n = sum(c["role"] == role for c in claims)
-        assert f"<li><b>{role}</b>: {n} (" in page
-    # one self-contained page: nothing fetched, no scripts, a section per scenario
-    assert 'src="http' not in page and "<script" not in page
+        assert re.search(rf'<h3 id="summary-{role}">[^<]*: {n} \(', page), role
+    # one self-contained page: nothing fetched, inline script only, a section per scenario
+    assert 'src="http' not in page and "<script src" not in page
     for name in pinned:
         assert f'id="{name}"' in page
     assert "Analysis of the bundled plants" in page and "Sensitivity to the settings" in page

@@ -91,7 +91,7 @@ def test_compare_exit_code_and_files(compared):
         assert (folder / "figures" / f"{fig}.svg").read_text().lstrip().startswith("<?xml")
     page = (folder / "compare.html").read_text()
     assert page.count("data:image/png;base64,") == len(FIGURES)
-    assert 'src="http' not in page and "<script" not in page
+    assert 'src="http' not in page and "<script src" not in page
     md = (folder / "comparison.md").read_text()
     assert all(f"| {label} |" in md for label in LABELS)
 

@@ -70,7 +70,7 @@ def test_figures_and_report(tmp_path: Path):
         assert (tmp_path / "fake" / "figures" / f"{name}.png").stat().st_size > 1000
         assert (tmp_path / "fake" / "figures" / f"{name}.svg").read_text().startswith("<?xml")
     page = path.read_text()
-    assert 'src="http' not in page and "<script" not in page
+    assert 'src="http' not in page and "<script src" not in page  # inline script only
     assert page.count('src="data:image/png;base64,') == len(figs)
     assert "thesis silent" in page and "the error converges" in page
     assert 'class="verdict holds"' in page and 'class="verdict ambiguous"' in page

@@ -18,7 +18,7 @@ from ._figures import png_data_uri
 if TYPE_CHECKING:
     from ..scenarios import ScenarioResult
 
-__all__ = ["html_document", "scenario_section", "verdict_counts"]
+__all__ = ["claim_anchor", "html_document", "scenario_section", "verdict_counts"]
 
 _CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto;
@@ -39,6 +39,87 @@ td.num { text-align: right; font-family: ui-monospace, monospace; white-space: n
 pre { background: #f7f7f7; padding: .6em; overflow-x: auto; font-size: .85em; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 code { font-size: .92em; }
+table.sortable th { cursor: pointer; user-select: none; }
+table.sortable th[aria-sort="ascending"]::after { content: " \\25B2"; font-size: .7em; }
+table.sortable th[aria-sort="descending"]::after { content: " \\25BC"; font-size: .7em; }
+.filters { position: sticky; top: 0; background: #fff; padding: .4em 0; z-index: 1;
+           border-bottom: 1px solid #ddd; }
+.filters label { margin-right: 1em; white-space: nowrap; }
+tr.filtered { display: none; }
+details.scenario > summary { cursor: pointer; list-style-position: outside; }
+details.scenario > summary h2 { display: inline; border: none; }
+section.scenario { border-bottom: 1px solid #999; margin-top: 2.5em; }
+figcaption { font-size: .9em; color: #444; }
+:target { outline: 2px solid #c49a00; }
+@media print {
+  body { max-width: none; margin: 0; font-size: 10pt; }
+  .filters, .no-print { display: none; }
+  tr.filtered { display: table-row; }
+  details.scenario > summary { list-style: none; }
+  figure, table { break-inside: avoid; }
+  h2, h3 { break-after: avoid; }
+  a { color: inherit; text-decoration: none; }
+}
+"""
+
+# Plain script, no external code: sortable tables, the verdict filter, and opening the
+# collapsed section that holds the target of an in-page link (and every section to print).
+_SCRIPT = """
+(function () {
+  "use strict";
+  function cellValue(row, i) {
+    var cell = row.cells[i];
+    var text = cell ? (cell.getAttribute("data-sort") || cell.textContent).trim() : "";
+    var num = parseFloat(text.replace(/[\u2212]/g, "-"));
+    return isNaN(num) || !/^[-+\u2212]?[0-9.]/.test(text) ? [1, text.toLowerCase()] : [0, num];
+  }
+  function sortBy(table, th, i) {
+    var asc = th.getAttribute("aria-sort") !== "ascending";
+    table.querySelectorAll("th").forEach(function (h) { h.removeAttribute("aria-sort"); });
+    th.setAttribute("aria-sort", asc ? "ascending" : "descending");
+    var body = table.tBodies[0];
+    var rows = Array.prototype.slice.call(body.rows);
+    rows.sort(function (a, b) {
+      var x = cellValue(a, i), y = cellValue(b, i);
+      var c = x[0] - y[0] || (x[1] < y[1] ? -1 : x[1] > y[1] ? 1 : 0);
+      return asc ? c : -c;
+    });
+    rows.forEach(function (r) { body.appendChild(r); });
+  }
+  document.querySelectorAll("table.sortable").forEach(function (table) {
+    table.querySelectorAll("thead th").forEach(function (th, i) {
+      th.title = "sort by this column";
+      th.addEventListener("click", function () { sortBy(table, th, i); });
+    });
+  });
+  function applyFilter() {
+    var shown = {};
+    document.querySelectorAll("input[data-verdict-filter]").forEach(function (box) {
+      shown[box.getAttribute("data-verdict-filter")] = box.checked;
+    });
+    document.querySelectorAll("tr[data-verdict]").forEach(function (row) {
+      var visible = shown[row.getAttribute("data-verdict")] !== false;
+      row.classList.toggle("filtered", !visible);
+    });
+  }
+  document.querySelectorAll("input[data-verdict-filter]").forEach(function (box) {
+    box.addEventListener("change", applyFilter);
+  });
+  function openTarget() {
+    var id = decodeURIComponent(location.hash.slice(1));
+    var el = id && document.getElementById(id);
+    for (var p = el; p; p = p.parentElement) {
+      if (p.tagName === "DETAILS") { p.open = true; }
+    }
+    if (el) { el.scrollIntoView(); }
+  }
+  window.addEventListener("hashchange", openTarget);
+  window.addEventListener("beforeprint", function () {
+    document.querySelectorAll("details").forEach(function (d) { d.open = true; });
+  });
+  applyFilter();
+  openTarget();
+})();
 """
 
 
@@ -64,11 +145,20 @@ def table(
     *,
     numeric: AbstractSet[int] = frozenset(),
     raw: AbstractSet[int] = frozenset(),
+    sortable: bool = False,
+    row_attrs: Sequence[Mapping[str, str]] | None = None,
 ) -> str:
-    """An HTML table; columns in ``numeric`` are formatted as numbers, ``raw`` as HTML."""
-    out = ["<table><thead><tr>", *(f"<th>{_e(h)}</th>" for h in header), "</tr></thead><tbody>"]
-    for row in rows:
-        out.append("<tr>")
+    """An HTML table; columns in ``numeric`` are formatted as numbers, ``raw`` as HTML.
+
+    ``sortable`` lets the reader sort by a column (a click on its header);
+    ``row_attrs[i]`` are HTML attributes of row i (an ``id``, ``data-verdict``).
+    """
+    cls = ' class="sortable"' if sortable else ""
+    out = [f"<table{cls}><thead><tr>", *(f"<th>{_e(h)}</th>" for h in header)]
+    out.append("</tr></thead><tbody>")
+    for k, row in enumerate(rows):
+        attrs = row_attrs[k] if row_attrs is not None else {}
+        out.append("<tr" + "".join(f' {a}="{_e(v)}"' for a, v in attrs.items()) + ">")
         for i, cell in enumerate(row):
             if i in raw:
                 out.append(f"<td>{cell}</td>")
@@ -204,7 +294,7 @@ def _metrics(result: ScenarioResult) -> str:
         "V ok",
         "time [s]",
     )
-    return table(head, rows, numeric=set(range(3, 13)))
+    return table(head, rows, numeric=set(range(3, 13)), sortable=True)
 
 
 _ROLE_NAMES = {
@@ -231,7 +321,21 @@ def _claims(result: ScenarioResult) -> str:
             )
         )
     said = "the sentence and where it is from" if cites else "the claim"
-    return table(("claim", said, "check", "verdict", "the numbers"), rows, raw={0, 1, 2, 3, 4})
+    attrs = [
+        {"id": claim_anchor(result.scenario.name, c.claim.id), "data-verdict": str(c.verdict)}
+        for c in result.claims
+    ]
+    return table(
+        ("claim", said, "check", "verdict", "the numbers"),
+        rows,
+        raw={0, 1, 2, 3, 4},
+        row_attrs=attrs,
+    )
+
+
+def claim_anchor(scenario: str, claim: str) -> str:
+    """The in-page id of a claim's row in its scenario's section."""
+    return f"claim-{scenario}-{claim}"
 
 
 def _sensitivity(result: ScenarioResult, figures: Mapping[str, bytes]) -> str:
@@ -277,10 +381,11 @@ def _sensitivity(result: ScenarioResult, figures: Mapping[str, bytes]) -> str:
             rows,
             numeric={0, 1, 3, 4, 5, 6},
             raw=set(range(n, n + len(ids))),
+            sortable=True,
         ),
     ]
     if "sensitivity" in figures:
-        out.append(_figure(figures["sensitivity"], "tail RMS of e1 over the sweep"))
+        out.append(_figure(figures["sensitivity"], figure_caption(result, "sensitivity")))
     return "".join(out)
 
 
@@ -300,17 +405,31 @@ _CAPTIONS = {
     "beta_hat": "|beta_hat|, the distance of the estimated model to its singular set (log scale)",
     "phat": "parameter estimates of the adaptive runs, true values dashed",
     "V": "Lyapunov function V of the adaptive runs (log scale); it must not increase",
+    "sensitivity": "tail RMS of e1 over the sweep",
 }
+
+
+def figure_caption(result: ScenarioResult, name: str) -> str:
+    """The caption of report figure ``name`` of a scenario, with the source's figure
+    number where the scenario file names it (``[thesis_figures]``)."""
+    s = result.scenario
+    cited = dict(s.thesis_figures).get(name)
+    text = f"{s.name}: {_CAPTIONS.get(name, name)}"
+    if cited and cites_a_source(result):
+        return f"{text} (redraws thesis {cited})"
+    return text
 
 
 def scenario_section(
     result: ScenarioResult, figures: Mapping[str, bytes], *, level: int = 2
 ) -> str:
-    """The HTML of one scenario: description, settings, choices, claims, metrics, figures."""
+    """The HTML of one scenario, collapsible: description, settings, choices, claims,
+    metrics, figures."""
     s = result.scenario
     h, h3 = f"h{level}", f"h{level + 1}"
     out = [
-        f'<{h} id="{_e(s.name)}">{_e(s.title)}</{h}>',
+        f'<section class="scenario" id="{_e(s.name)}"><details class="scenario" open>',
+        f"<summary><{h}>{_e(s.title)}</{h}></summary>",
         f"<p><b>Scenario</b> <code>{_e(s.name)}</code>"
         + (f"; <b>source</b>: {_e(s.source)}" if cites_a_source(result) else "")
         + "</p>",
@@ -338,10 +457,11 @@ def scenario_section(
         _metrics(result),
         f"<{h3}>Figures</{h3}>",
     ]
-    for name, caption in _CAPTIONS.items():
-        if name in figures:
-            out.append(_figure(figures[name], f"{s.name}: {caption}"))
+    for name in _CAPTIONS:
+        if name in figures and name != "sensitivity":  # drawn with its sweep table
+            out.append(_figure(figures[name], figure_caption(result, name)))
     out.append(_sensitivity(result, figures))
+    out.append("</details></section>")
     return "\n".join(out)
 
 
@@ -355,6 +475,7 @@ def html_document(title: str, body: Sequence[str], *, intro: str = "") -> str:
             f"<h1>{_e(title)}</h1>",
             intro,
             *body,
+            f"<script>{_SCRIPT}</script>",
             "</body></html>",
             "",
         ]

@@ -19,7 +19,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .._version import __version__
-from ._html import _e, badge, html_document, scenario_section, table, verdict_counts
+from ._html import (
+    _e,
+    badge,
+    claim_anchor,
+    html_document,
+    scenario_section,
+    table,
+    verdict_counts,
+)
 
 if TYPE_CHECKING:
     from ..scenarios import RunResult, ScenarioResult
@@ -107,27 +115,67 @@ def tally(counts: dict[str, dict[str, int]]) -> str:
     return "<ul>" + "".join(items) + "</ul>"
 
 
+def _verdict_filter() -> str:
+    from ..scenarios import Verdict
+
+    boxes = "".join(
+        f'<label><input type="checkbox" checked data-verdict-filter="{_e(v)}"> {badge(v)}</label>'
+        for v in Verdict
+    )
+    return f'<div class="filters no-print"><b>Show claims that</b>: {boxes}</div>'
+
+
 def _summary(results: Sequence[ScenarioResult]) -> str:
-    rows = []
-    for r in results:
-        for c in r.claims:
-            rows.append(
-                (
-                    f'<a href="#{_e(r.scenario.name)}">{_e(r.scenario.name)}</a>',
-                    f"<code>{_e(c.claim.id)}</code>",
-                    _e(str(c.claim.role)),
-                    _e(c.claim.text),
-                    badge(c.verdict),
+    """Three tallies and tables, one per role (the thesis's claims first), each row
+    linking to the claim's row in its scenario's section."""
+    from ..scenarios import Role
+
+    counts = verdict_counts(results)
+    out = [
+        '<h2 id="summary">Summary</h2>',
+        "<p>Verdicts are computed from the numbers with thresholds fixed in the scenario "
+        "files before the runs; nothing was tuned until a claim held. A run that did not "
+        "finish is decided by its check's stated rule (by default it counts as failed). "
+        "Three kinds of claim are counted apart: the thesis's own claims at its printed "
+        "settings, adaptrack's correctness checks, and thesis claims at labelled settings "
+        "that are not the thesis's. Click a column header to sort.</p>",
+        _verdict_filter(),
+    ]
+    for role in (Role.THESIS, Role.ADAPTRACK, Role.VARIANT):
+        key = str(role)
+        rows, attrs = [], []
+        for r in results:
+            for c in r.claims:
+                if str(c.claim.role) != key:
+                    continue
+                anchor = claim_anchor(r.scenario.name, c.claim.id)
+                rows.append(
+                    (
+                        f'<a href="#{_e(r.scenario.name)}">{_e(r.scenario.name)}</a>',
+                        f'<a href="#{_e(anchor)}"><code>{_e(c.claim.id)}</code></a>',
+                        _e(c.claim.text),
+                        badge(c.verdict),
+                    )
+                )
+                attrs.append({"data-verdict": str(c.verdict), "data-role": key})
+        by_verdict = counts[key]
+        n = sum(by_verdict.values())
+        parts = ", ".join(f"{k} {v}" for v, k in by_verdict.items() if k) or "none"
+        out.append(
+            f'<h3 id="summary-{_e(key)}">{_e(_TALLY.get(key, key)).capitalize()}: '
+            f"{n} ({_e(parts)})</h3>"
+        )
+        if rows:
+            out.append(
+                table(
+                    ("scenario", "claim", "the sentence", "verdict"),
+                    rows,
+                    raw={0, 1, 2, 3},
+                    sortable=True,
+                    row_attrs=attrs,
                 )
             )
-    return (
-        "<h2>Summary</h2>"
-        + tally(verdict_counts(results))
-        + "<p>Verdicts are computed from the numbers with thresholds fixed in the scenario "
-        "files before the runs; nothing was tuned until a claim held. A run that did not "
-        "finish is decided by its check's stated rule (by default it counts as failed).</p>"
-        + table(("scenario", "claim", "role", "the sentence", "verdict"), rows, raw={0, 1, 2, 3, 4})
-    )
+    return "".join(out)
 
 
 def _plants_section(out: Path) -> str:
@@ -210,7 +258,8 @@ def reproduce(
             if quick
             else ""
         )
-        + f'<ul>{toc}<li><a href="#plants">Analysis of the bundled plants</a></li></ul>'
+        + f'<ul><li><a href="#summary">Summary of the claims</a></li>{toc}'
+        + '<li><a href="#plants">Analysis of the bundled plants</a></li></ul>'
         + _summary(results)
     )
     page = html_document(

@@ -22,6 +22,7 @@ from ._claims import Verdict as Verdict
 from ._compare import COLUMNS as COLUMNS
 from ._compare import Comparison as Comparison
 from ._compare import compare as compare
+from ._config import FIGURE_NAMES as FIGURE_NAMES
 from ._config import Scenario as Scenario
 from ._config import bundled_scenarios as bundled_scenarios
 from ._config import load_scenario as load_scenario
@@ -37,6 +38,7 @@ from ._schema import ScenarioError as ScenarioError
 
 __all__ = [
     "COLUMNS",
+    "FIGURE_NAMES",
     "TAIL_FRACTION",
     "ClaimSpec",
     "ClaimVerdict",

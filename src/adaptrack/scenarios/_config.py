@@ -56,7 +56,10 @@ _TOP_KEYS = (
     "claim",
     "assumption",
     "sensitivity",
+    "thesis_figures",
 )
+#: The figures a run report draws, which ``[thesis_figures]`` may match to the source's.
+FIGURE_NAMES = ("tracking", "e1", "e2", "u", "x", "beta_hat", "phat", "V", "sensitivity")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*")  # whole name: checked with fullmatch
 #: ``--quick`` runs stop at this time (or earlier when t_final is shorter) ...
 QUICK_T_FINAL = 1.0
@@ -84,6 +87,9 @@ class Scenario:
     claims, assumptions, sensitivity
         The thesis's claims with their checks, the settings the thesis does
         not give (and what was chosen), and an optional sensitivity sweep.
+    thesis_figures
+        ``(figure, label)`` pairs: which of the source's figures a report figure
+        redraws (``("e1", "Fig. 3.6")``), shown in its caption.
     path
         The scenario file (None for text parsed without a file).
     quick
@@ -103,6 +109,7 @@ class Scenario:
     claims: tuple[ClaimSpec, ...]
     assumptions: tuple[AssumptionSpec, ...] = ()
     sensitivity: SensitivitySpec | None = None
+    thesis_figures: tuple[tuple[str, str], ...] = ()
     path: str | None = None
     quick: bool = False
 
@@ -153,6 +160,7 @@ class Scenario:
             "claims": [c.to_dict() for c in self.claims],
             "assumptions": [a.to_dict() for a in self.assumptions],
             "sensitivity": self.sensitivity.to_dict() if self.sensitivity else None,
+            "thesis_figures": dict(self.thesis_figures),
         }
 
 
@@ -280,6 +288,7 @@ def parse_scenario(
         if sens_fields is not None
         else None
     )
+    thesis_figures = _parse_thesis_figures(top.table("thesis_figures"))
     if simulation is not None and plant is not None and sim_fields is not None:
         sweep = len(sensitivity.Gamma) * len(sensitivity.P0_scale) if sensitivity else 0
         check_memory(simulation, plant, len(designs) + sweep, sim_fields)
@@ -299,5 +308,19 @@ def parse_scenario(
         claims=tuple(c for c in claims if c is not None),
         assumptions=tuple(a for a in assumptions if a is not None),
         sensitivity=sensitivity,
+        thesis_figures=thesis_figures,
         path=None,
     )
+
+
+def _parse_thesis_figures(f: Fields | None) -> tuple[tuple[str, str], ...]:
+    """``[thesis_figures]``: report figure name = the source's figure label."""
+    if f is None:
+        return ()
+    f.allow(FIGURE_NAMES)
+    out = []
+    for name in FIGURE_NAMES:
+        label = f.string(name)
+        if isinstance(label, str) and label.strip():
+            out.append((name, label.strip()))
+    return tuple(out)
