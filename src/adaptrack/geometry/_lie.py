@@ -4,7 +4,9 @@ All functions are pure and work on SymPy objects. Vector fields are column
 matrices (n x 1); ``x`` is the ordered tuple of state symbols that fixes the
 coordinates. No simplification is applied: results are raw derivatives, which
 keeps every step linear in the size of the expressions (simplify on robot
-models costs minutes and is never needed for a correct answer).
+models costs minutes and is never needed for a correct answer). A large
+expression (more than ``LARGE_OPS`` operations) is differentiated in a
+polynomial ring instead (``_polynomial.py``), which collects terms as it goes.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import sympy as sp
+
+from ._polynomial import is_large, polynomial_dual_product
 
 __all__ = ["ad", "dual_product", "gradient", "lie_bracket", "lie_derivative", "lie_derivatives"]
 
@@ -74,6 +78,11 @@ def dual_product(h: sp.Expr, f: sp.MatrixBase, x: Sequence[sp.Symbol]) -> sp.Exp
     f = _col(f)
     if f.shape[0] != len(x):
         raise ValueError(f"vector field has {f.shape[0]} entries, coordinates {len(x)}")
+    h = sp.sympify(h)
+    if is_large(h):  # differentiate large expressions without swell
+        collected = polynomial_dual_product(h, list(f), x)
+        if collected is not None:
+            return collected
     return sp.Add(*[sp.diff(h, xi) * fi for xi, fi in zip(x, f, strict=True) if fi != 0])
 
 

@@ -24,6 +24,7 @@ import sympy as sp
 
 from ._lie import dual_product
 from ._numeric import generic_rank, is_generically_zero, rank_at
+from ._polynomial import jacobian
 from ._relative_degree import RelativeDegree
 from ._stability import exact_verdict
 
@@ -147,11 +148,10 @@ def normal_form(
     consts = dict(constants)
     true = {**consts, **parameters}
     point = dict(zip(x, operating_point, strict=True))
-    X = sp.ImmutableMatrix(list(x))
     notes: list[str] = []
 
     if R == n:
-        full = sp.ImmutableMatrix(list(z1)).jacobian(X)
+        full = jacobian(z1, x)
         undefined = rd.defined_at_operating_point is False
         return NormalForm(
             z1=z1,
@@ -191,7 +191,7 @@ def normal_form(
                 f"only {len(z2)} of {n - R} complementary coordinates found among the "
                 "states with L_g x_j = 0; give them in the model (normal_form.coordinates)"
             )
-    full = sp.ImmutableMatrix([*z1, *z2]).jacobian(X)
+    full = jacobian([*z1, *z2], x)
     map_rank = generic_rank(full, variables, fixed=consts)
     map_rank_op = rank_at(full, {**true, **point})
     if map_rank < n:
@@ -236,8 +236,7 @@ def normal_form(
 
 def _choose_state_coordinates(z1, x, g, variables, consts, need):
     chosen: list[sp.Expr] = []
-    X = sp.ImmutableMatrix(list(x))
-    base = generic_rank(sp.ImmutableMatrix(list(z1)).jacobian(X), variables, fixed=consts)
+    base = generic_rank(jacobian(z1, x), variables, fixed=consts)
     for j, xj in enumerate(x):
         if len(chosen) == need:
             break
@@ -245,7 +244,7 @@ def _choose_state_coordinates(z1, x, g, variables, consts, need):
             is_generically_zero(g[j, k], variables, fixed=consts) for k in range(g.shape[1])
         ):
             continue
-        trial = sp.ImmutableMatrix([*z1, *chosen, xj]).jacobian(X)
+        trial = jacobian([*z1, *chosen, xj], x)
         r = generic_rank(trial, variables, fixed=consts)
         if r > base:
             chosen.append(xj)
@@ -342,7 +341,7 @@ def _linearized(z1, f, g, rd, x, point, true):
         )
     X = sp.ImmutableMatrix(list(x))
     J = _values_at(f_star.jacobian(X), values)
-    dz1 = _values_at(sp.ImmutableMatrix(list(z1)).jacobian(X), values)
+    dz1 = _values_at(jacobian(z1, x), values)
     if J is None or dz1 is None:
         return (), None, "zero dynamics Jacobian not finite at the operating point"
     n = len(x)

@@ -19,8 +19,10 @@ would need the point to lie within ~1e-30 of the singular set.
 
 from __future__ import annotations
 
+import functools
 import random
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import mpmath
 import sympy as sp
@@ -53,6 +55,19 @@ def random_points(
     return points
 
 
+#: Above this many operations in all, entries are compiled without common
+#: subexpression elimination: on long collected sums (the Lie derivatives of a
+#: long chain) CSE costs more than it saves for the few evaluations made here.
+_CSE_MAX_OPS = 2000
+
+
+@functools.lru_cache(maxsize=128)
+def _compiled(entries: tuple[sp.Expr, ...], variables: tuple[sp.Symbol, ...]) -> Any:
+    """The lambdified entries (cached: the same matrix is tested at several points)."""
+    cse = sum(sp.count_ops(e) for e in entries) <= _CSE_MAX_OPS
+    return sp.lambdify(variables, list(entries), modules="mpmath", cse=cse)
+
+
 class NumericMatrix:
     """A symbolic matrix compiled once (lambdify with CSE) for mpmath evaluation."""
 
@@ -66,7 +81,7 @@ class NumericMatrix:
             raise ValueError(
                 f"matrix depends on symbols without values: {sorted(map(str, missing))}"
             )
-        self._fn = sp.lambdify(self.variables, entries, modules="mpmath", cse=True)
+        self._fn = _compiled(tuple(sp.sympify(e) for e in entries), self.variables)
 
     def __call__(self, point: Mapping[sp.Symbol, object]) -> mpmath.matrix:
         with mpmath.workdps(_DPS):

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from ._polynomial import jacobian
+
 __all__ = ["LinearizingTransformation", "estimate_symbols", "linearizing_transformation"]
 
 
@@ -125,8 +127,6 @@ def linearizing_transformation(
     ([x1, p_hat*x1 + x2], [0, -x1])
     """
     to_hat = dict(zip(parameters, estimates, strict=True))
-    X = sp.ImmutableMatrix(list(x))
-    P = sp.ImmutableMatrix(list(estimates))
     yhat = sp.ImmutableMatrix(
         [
             sp.sympify(e).subs(to_hat)
@@ -138,8 +138,8 @@ def linearizing_transformation(
         [sp.sympify(chain[r]).subs(to_hat) for chain, r in zip(lie, degrees, strict=True)]
     )
     beta = sp.ImmutableMatrix(S).subs(to_hat)
-    dx = yhat.jacobian(X)
-    dp = yhat.jacobian(P) if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
+    dx = jacobian(list(yhat), x)
+    dp = jacobian(list(yhat), estimates) if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
     W = sp.ImmutableMatrix(psi)
     for j, uj in enumerate(inputs):
         W = W + sp.ImmutableMatrix(psi0[j]) * uj

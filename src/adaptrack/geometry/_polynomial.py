@@ -1,0 +1,227 @@
+"""Lie derivatives of large expressions in a polynomial ring (against expression swell).
+
+Repeated Lie derivatives ``L_f^k h`` computed on SymPy expression trees grow
+exponentially: the product rule copies whole subtrees, and nothing is collected.
+On the strict-feedback chain ``x1' = x2 + p sin(x1), x_i' = x_(i+1), x_n' = u``
+the tree of ``L_f^9 h`` has about 470,000 operations, while the same function
+written as a sum of monomials has 188 terms.
+
+So once an expression is large, its derivative is taken in a polynomial ring
+instead: the state symbols, the other symbols, and every non-polynomial atom
+(``sin(x1)``, ``cos(x1)``, ``sqrt(x2)``, ...) are generators; the derivative of
+an atom by a state is itself a polynomial in the generators (``d sin(x1)/dx1 =
+cos(x1)``, a new generator; the closure is computed once), so
+
+    d P / d x_i = dP/dX_i + sum_a dP/dA_a * dA_a/dx_i
+
+is exact polynomial arithmetic, and the result is collected. Expressions that are
+not polynomial in their atoms (a denominator in the states, an atom whose
+derivatives do not close within a few generators) keep the tree path: rational
+functions of the states, as in the robot models, stay trees, since their
+collected forms would multiply out the common denominator.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from typing import Any
+
+import sympy as sp
+from sympy.polys.polyerrors import CoercionFailed, PolynomialError
+from sympy.polys.rings import PolyRing
+
+__all__ = ["LARGE_OPS", "is_large", "jacobian", "polynomial_dual_product"]
+
+#: ``dual_product`` switches to the ring for expressions with more operations than
+#: this (the Lie derivatives of every bundled plant except the 2-link flexible arm
+#: stay below it, so their results are the plain tree derivatives).
+LARGE_OPS = 200
+#: Most atoms (generators beyond the symbols) a ring may have.
+_MAX_ATOMS = 24
+
+
+def is_large(e: sp.Expr) -> bool:
+    """Whether the tree of ``e`` has more than ``LARGE_OPS`` nodes (stops counting there,
+    so the test costs O(LARGE_OPS) whatever the size)."""
+    for k, _ in enumerate(sp.preorder_traversal(e)):
+        if k > LARGE_OPS:
+            return True
+    return False
+
+
+def _has_denominator(e: sp.Expr, x: Sequence[sp.Symbol]) -> bool:
+    """Whether ``e`` divides by an expression in the states (then it is no polynomial)."""
+    states = set(x)
+    return any(a.exp.is_negative and bool(a.base.free_symbols & states) for a in e.atoms(sp.Pow))
+
+
+def _atoms(e: sp.Expr) -> set[sp.Expr]:
+    out: set[sp.Expr] = set(e.atoms(sp.Function))
+    out |= {a for a in e.atoms(sp.Pow) if not (a.exp.is_Integer and a.exp > 0)}
+    return out
+
+
+class _Ring:
+    """A polynomial ring for one vector field: generators and atom derivatives."""
+
+    def __init__(self, f: Sequence[sp.Expr], x: Sequence[sp.Symbol], h: sp.Expr):
+        self.x = tuple(x)
+        exprs = [h, *f]
+        atoms: set[sp.Expr] = set().union(*(_atoms(e) for e in exprs))
+        derivatives: dict[tuple[sp.Expr, int], sp.Expr] = {}
+        todo = list(atoms)
+        while todo:
+            a = todo.pop()
+            for i, xi in enumerate(self.x):
+                d = sp.diff(a, xi)
+                if d != 0:
+                    derivatives[(a, i)] = d
+                    for b in _atoms(d) - atoms:
+                        atoms.add(b)
+                        todo.append(b)
+            if len(atoms) > _MAX_ATOMS:
+                raise PolynomialError("the atoms' derivatives do not close")
+        ordered = sorted(atoms, key=sp.default_sort_key)
+        self.to_dummy = {a: sp.Dummy(f"a{k}") for k, a in enumerate(ordered)}
+        self.from_dummy = {d: a for a, d in self.to_dummy.items()}
+        free: set[sp.Symbol] = set()
+        for e in [*exprs, *derivatives.values()]:
+            free |= {s for s in e.free_symbols if isinstance(s, sp.Symbol)}
+        others = sorted(free - set(self.x), key=sp.default_sort_key)
+        gens = [*self.x, *others, *self.to_dummy.values()]
+        floats = any(e.has(sp.Float) for e in [*exprs, *derivatives.values()])
+        self.ring: PolyRing = PolyRing(gens, sp.RR if floats else sp.QQ)
+        self.gen = dict(zip(gens, self.ring.gens, strict=True))
+        self.f = [self.element(fi) for fi in f]
+        self.atom_derivatives = [
+            [
+                (self.gen[self.to_dummy[a]], self.element(d))
+                for (a, j), d in derivatives.items()
+                if j == i
+            ]
+            for i in range(len(self.x))
+        ]
+
+    def covers(self, e: sp.Expr) -> bool:
+        """Whether every atom and symbol of ``e`` is a generator."""
+        names = {s for s in e.free_symbols if isinstance(s, sp.Symbol)}
+        return all(a in self.to_dummy for a in _atoms(e)) and names <= set(self.gen)
+
+    def element(self, e: sp.Expr) -> Any:
+        """``e`` as a ring element (PolynomialError when it is not polynomial)."""
+        return self.ring.from_expr(sp.sympify(e).xreplace(self.to_dummy))
+
+    def expr(self, p: Any) -> sp.Expr:
+        return p.as_expr().xreplace(self.from_dummy)
+
+    def dual_product(self, p: Any, v: Sequence[Any] | None = None) -> Any:
+        """``<dp, v>`` in the ring (``v`` defaults to the field f)."""
+        v = self.f if v is None else v
+        total = self.ring.zero
+        for i, vi in enumerate(v):
+            if not vi:
+                continue
+            d = p.diff(self.gen[self.x[i]])
+            for a, da in self.atom_derivatives[i]:
+                d += p.diff(a) * da
+            total += d * vi
+        return total
+
+
+_RINGS: dict[tuple[Any, ...], _Ring | None] = {}
+
+
+def polynomial_dual_product(
+    h: sp.Expr, f: Sequence[sp.Expr], x: Sequence[sp.Symbol]
+) -> sp.Expr | None:
+    """``<dh, f>`` computed in a polynomial ring, collected; None when ``h`` or ``f``
+    is not polynomial in its atoms (the caller then differentiates the tree).
+
+    Parameters
+    ----------
+    h
+        A scalar function of the states.
+    f
+        The vector field, as a sequence of expressions.
+    x
+        The state coordinates, in order.
+
+    Returns
+    -------
+    sympy.Expr or None
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2, p = sp.symbols("x1 x2 p")
+    >>> polynomial_dual_product((x2 + p*sp.sin(x1))**2, (x2 + p*sp.sin(x1), x1), (x1, x2))
+    2*p**2*x2*sin(x1)*cos(x1) + 2*p**3*sin(x1)**2*cos(x1) + 2*p*x1*sin(x1) + 2*x1*x2
+    """
+    h = sp.sympify(h)
+    f = [sp.sympify(fi) for fi in f]
+    key = (tuple(f), tuple(x))
+    if _has_denominator(h, x) or any(_has_denominator(fi, x) for fi in f):
+        return None
+    try:
+        ring = _RINGS.get(key)
+        if ring is None or not ring.covers(h):
+            ring = _Ring(f, x, h)
+            if len(_RINGS) > 64:
+                _RINGS.clear()
+            _RINGS[key] = ring
+        return ring.expr(ring.dual_product(ring.element(h)))
+    except (PolynomialError, CoercionFailed, ValueError, TypeError):
+        return None
+
+
+def _gradient(e: sp.Expr, x: Sequence[sp.Symbol]) -> list[sp.Expr] | None:
+    key = ("gradient", tuple(x))
+    if _has_denominator(e, x):
+        return None
+    try:
+        ring = _RINGS.get(key)
+        if ring is None or not ring.covers(e):
+            ring = _Ring([sp.Integer(0)] * len(x), x, e)
+            _RINGS[key] = ring
+        p = ring.element(e)
+        out = []
+        for i in range(len(x)):
+            unit = [ring.ring.one if j == i else ring.ring.zero for j in range(len(x))]
+            out.append(ring.expr(ring.dual_product(p, unit)))
+        return out
+    except (PolynomialError, CoercionFailed, ValueError, TypeError):
+        return None
+
+
+def jacobian(rows: Sequence[sp.Expr], x: Sequence[sp.Symbol]) -> sp.ImmutableMatrix:
+    """``d rows / d x`` (len(rows) x len(x)); large entries differentiated in a ring.
+
+    Parameters
+    ----------
+    rows
+        Scalar functions of the states.
+    x
+        The state coordinates, in order.
+
+    Returns
+    -------
+    sympy.ImmutableMatrix
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> jacobian([x1 * sp.sin(x2)], (x1, x2))
+    Matrix([[sin(x2), x1*cos(x2)]])
+    """
+    return _jacobian(tuple(sp.sympify(e) for e in rows), tuple(x))
+
+
+@functools.lru_cache(maxsize=64)
+def _jacobian(rows: tuple[sp.Expr, ...], x: tuple[sp.Symbol, ...]) -> sp.ImmutableMatrix:
+    out = []
+    for e in rows:
+        grad = _gradient(e, x) if is_large(e) else None
+        out.append(grad if grad is not None else [sp.diff(e, xi) for xi in x])
+    return sp.ImmutableMatrix(out) if out else sp.ImmutableMatrix.zeros(0, len(x))
