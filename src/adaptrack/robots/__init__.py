@@ -6,7 +6,11 @@ robot file or a bundled name (:func:`load_robot`), or from :class:`Joint` and
 regressor over the base inertial parameters and the Slotine-Li regressor,
 symbolically and compiled (:meth:`Manipulator.compile`), and the
 flexible-joint plant (6.3.1)-(6.3.3) (:meth:`Manipulator.with_flexible_joints`)
-and the DC-motor-driven plant (8.3.1) (:meth:`Manipulator.with_dc_motors`).
+and the DC-motor-driven plant (8.3.1) (:meth:`Manipulator.with_dc_motors`);
+holonomic constraints with the reduced coordinates of §6.4
+(:func:`holonomic_constraint`), the adaptive motion and force law
+(:class:`ConstrainedLaw`) and the DAE simulation with the contact force
+(:func:`simulate_constrained`), rigid or with flexible joints (§7.6).
 See ``docs/robots.md``.
 """
 
@@ -15,6 +19,12 @@ from ._chain import PARAMETER_NAMES as PARAMETER_NAMES
 from ._chain import Joint as Joint
 from ._chain import Link as Link
 from ._chain import rotation_rpy as rotation_rpy
+from ._constrained_control import ConstrainedLaw as ConstrainedLaw
+from ._constrained_control import QuinticReference as QuinticReference
+from ._constraint import Constraint as Constraint
+from ._constraint import holonomic_constraint as holonomic_constraint
+from ._dae import ConstrainedPlant as ConstrainedPlant
+from ._dae import simulate_constrained as simulate_constrained
 from ._dynamics import Dynamics as Dynamics
 from ._files import bundled_robots as bundled_robots
 from ._files import load_robot as load_robot
@@ -29,15 +39,21 @@ __all__ = [
     "DEFAULT_GRAVITY",
     "PARAMETER_NAMES",
     "BaseParameters",
+    "ConstrainedLaw",
+    "ConstrainedPlant",
+    "Constraint",
     "Dynamics",
     "Joint",
     "Link",
     "Manipulator",
+    "QuinticReference",
     "bundled_robots",
     "dc_motor_plant",
     "flexible_joint_plant",
     "from_urdf",
+    "holonomic_constraint",
     "load_robot",
     "parse_robot",
     "rotation_rpy",
+    "simulate_constrained",
 ]

@@ -239,6 +239,12 @@ def parse_scenario(
         With every problem found, on one line.
     """
     data = loads_toml(text, error=lambda problems: ScenarioError(problems, source=filename))
+    from ._constrained_specs import is_constrained, parse_constrained
+
+    if is_constrained(data):  # a robot on a constraint (§6.4, §7.6)
+        return parse_constrained(
+            data, filename=filename, base_dir=Path(base_dir) if base_dir else None
+        )
     problems: list[str] = []
     top = Fields(data, "", problems)
     top.allow(_TOP_KEYS)

@@ -330,6 +330,10 @@ def run_scenario(
     """
     from ..geometry import analyze
 
+    if getattr(scenario, "constrained", False):  # a robot on a constraint (§6.4, §7.6)
+        from ._constrained_specs import run_constrained
+
+        return run_constrained(scenario, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
     t0 = time.perf_counter()
     analysis = analyze(scenario.plant)
     sens = scenario.sensitivity
