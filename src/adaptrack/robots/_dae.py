@@ -27,10 +27,11 @@ where it changes sign are reported. The drift ``max |phi|`` and ``max |J q'|``
 is in the settings of every run; a run whose drift passes ``drift_tol`` stops
 (status EVENT) with that reason, a diverging run with STATE_BOUND or NON_FINITE.
 
-Integrator: SciPy's ``solve_ivp`` (``DOP853`` by default, rtol 1e-8): the
-closed loops here have time constants of 10-100 ms and are not stiff enough to
-need an implicit method; an explicit high-order method with dense output is
-cheap per step for a 2-link arm and gives the output grid by interpolation.
+Integrator: SciPy's ``solve_ivp`` (well kept, events for the stops, dense
+output for the grid): ``LSODA`` for a continuous law, whose force channel makes
+the loop mildly stiff (LSODA switches between Adams and BDF by itself and needs
+3-6 times fewer evaluations than DOP853 for the same numbers), ``RK45`` between
+the samples of a zero-order hold.
 The model terms come from the compiled RNEA kernels (numba), the constraint
 terms from ``lambdify(cse=True)``.
 """
@@ -235,7 +236,7 @@ def simulate_constrained(
     state_bound: float = 1e6,
     rtol: float = 1e-7,
     atol: float = 1e-9,
-    method: str = "LSODA",
+    method: str | None = None,
     p_true: Any = None,
     label: str = "",
 ) -> Trajectory:
@@ -264,7 +265,11 @@ def simulate_constrained(
     state_bound
         The run stops (STATE_BOUND) when a state's magnitude passes it.
     rtol, atol, method
-        ``solve_ivp`` settings.
+        ``solve_ivp`` settings; ``method`` defaults to ``"LSODA"`` for a continuous
+        law (the force loop makes the closed loop mildly stiff: LSODA switches to
+        BDF there, with 3-6 times fewer evaluations than DOP853 at the same
+        results) and ``"RK45"`` between the samples of a zero-order hold (a held
+        torque over 10 ms: non-stiff, and RK45 starts cheaply on each interval).
     p_true
         The true adapted parameters, for the Lyapunov function V (default: from
         the law's lumped map when it is square, else V is not computed).
@@ -290,6 +295,7 @@ def simulate_constrained(
     if Ts < 0 or t_final <= 0:
         raise ModelError(f"need t_final > 0 and Ts >= 0; got t_final = {t_final}, Ts = {Ts}")
     loop = _Loop(plant, law, baumgarte)
+    method = method or ("RK45" if Ts > 0 else "LSODA")
     from ._constrained_record import true_parameters
 
     if Ts == 0 and law.adaptation != "none":

@@ -75,7 +75,17 @@ _CON = (
     "flexible",
     "simulation",
 )
-_SIM = ("t_final", "n_points", "Ts", "baumgarte", "drift_tol", "rtol", "atol", "state_bound")
+_SIM = (
+    "t_final",
+    "n_points",
+    "Ts",
+    "baumgarte",
+    "drift_tol",
+    "rtol",
+    "atol",
+    "state_bound",
+    "method",
+)
 _DESIGN = (
     "label",
     "method",
@@ -133,6 +143,7 @@ class _Simulation:
     rtol: float = 1e-7
     atol: float = 1e-9
     state_bound: float = 1e6
+    method: str | None = None
     x0: tuple[float, ...] = ()
     max_step: None = None
     u_min: None = None
@@ -433,6 +444,7 @@ def _run_one(scenario: ConstrainedScenario, spec: ConstrainedDesignSpec, dyn: An
         rtol=sim.rtol,
         atol=sim.atol,
         state_bound=sim.state_bound,
+        method=sim.method,
         p_true=ptrue,
         label=spec.label,
     )
