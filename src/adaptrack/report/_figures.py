@@ -429,6 +429,10 @@ def scenario_figures(result: ScenarioResult) -> dict[str, Figure]:
     dict
         :func:`run_figures` of its runs and, with a sweep, ``sensitivity``.
     """
+    if getattr(result.scenario, "constrained", False):  # a robot on a constraint
+        from ._constrained_figures import constrained_figures
+
+        return constrained_figures(result)
     figs = run_figures(result.runs, result.scenario.name)
     sens = sensitivity_figure(result)
     if sens is not None:
