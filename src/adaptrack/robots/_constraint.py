@@ -368,17 +368,19 @@ def holonomic_constraint(
 
     Examples
     --------
-    A point mass on a circle of radius 1 about the base, reached by a 2-link arm:
+    The tool of the 2-link arm on a circle of radius 0.8 about the base, the elbow
+    angle q2 dependent:
 
     >>> from adaptrack.robots import load_robot
     >>> arm = load_robot("arm2_ex6_4_1")
-    >>> c = holonomic_constraint(arm, surface="x**2 + y**2 - 1",
+    >>> c = holonomic_constraint(arm, surface="x**2 + y**2 - 0.64",
     ...     point=["l*cos(q1) + l*cos(q1 + q2)", "l*sin(q1) + l*sin(q1 + q2)"],
     ...     constants={"l": 0.5}, dependent=["q2"])
     >>> c.m, c.dependent
     (1, (1,))
-    >>> bool(abs(c.residual([0.3, 0.0])[0]) < 1e-15)
-    True
+    >>> q = c.joint_position([0.3], [0.3, 1.0])
+    >>> bool(abs(c.residual(q)[0]) < 1e-12), round(float(q[1]), 6)
+    (True, 1.287002)
     """
     problems: list[str] = []
     q = list(robot.q)
