@@ -164,3 +164,17 @@ label = "a"
             + 'izz2 = "a" }\n',
             filename="bad.toml",
         )
+
+
+def test_cli_bad_constrained_file_exits_2(tmp_path, capsys):
+    from adaptrack.cli import main
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        'name = "bad"\nrobot = "arm2_ex6_4_1"\n[constrained]\nsurface = "x"\n'
+        'point = ["cos(q1)"]\n[[design]]\nlabel = "a"\n',
+        encoding="utf-8",
+    )
+    assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and "point" in err

@@ -205,3 +205,29 @@ def test_diverging_run_is_a_result(arm):
         state_bound=100.0,
     )
     assert run.status is Status.STATE_BOUND and run.t_stop < 1.0
+
+
+def test_zero_order_hold_converges_to_the_continuous_law(arm):
+    """The law of §6.4 held over Ts: the joint trajectory approaches the continuous law's at
+    first order in Ts (halving Ts about halves the largest difference)."""
+    from adaptrack.robots import ConstrainedLaw
+
+    robot, dyn = arm
+    con, q0 = _ellipse(robot)
+    law = ConstrainedLaw(
+        constraint=con,
+        dynamics=dyn,
+        reference=QuinticReference(start=(q0[1],), end=(q0[1] + 0.3,), t1=0.3),
+        lambda_d=(5.0,),
+        phat0=tuple(dyn.theta),
+        force="feedforward",
+    )
+    plant = ConstrainedPlant(constraint=con, dynamics=dyn)
+    kw = dict(t_final=0.3, q0=q0, n_points=31, rtol=1e-9, atol=1e-11)
+    cont = simulate_constrained(plant, law, **kw)
+    gaps = []
+    for ts in (2e-3, 1e-3):
+        held = simulate_constrained(plant, law, Ts=ts, **kw)
+        assert held.ok
+        gaps.append(np.max(np.abs(held.x[:, :2] - cont.x[:, :2])))
+    assert 1.5 < gaps[0] / gaps[1] < 3.0
