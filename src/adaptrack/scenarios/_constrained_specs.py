@@ -1,8 +1,9 @@
 """Scenario files for constrained robots (§6.4, §7.6): a robot, a constraint, designs, claims.
 
 A scenario file with a top-level ``robot`` and a ``[constrained]`` table is read
-here instead of as a plant scenario (``docs/scenarios.md``, "Constrained
-robots"). The claims, assumptions and run folders are the plant scenarios' own
+here instead of as a plant scenario (``docs/robots.md``, "Constrained motion and
+force"; the ``[constrained]`` table decides, so a robot scenario without it is
+not taken). The claims, assumptions and run folders are the plant scenarios' own
 (:func:`parse_claim`, :class:`RunResult`, ``write_results``); the runs are
 :func:`adaptrack.robots.simulate_constrained`. Layout::
 
