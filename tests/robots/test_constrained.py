@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from adaptrack import ModelError
 from adaptrack.robots import (
@@ -178,3 +180,22 @@ def test_cli_bad_constrained_file_exits_2(tmp_path, capsys):
     assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err and "point" in err
+
+
+@settings(max_examples=25, deadline=None)
+@given(q2=st.floats(0.6, 1.9), rate=st.floats(-2.0, 2.0))
+def test_reduced_coordinates_properties(setup, q2, rate):
+    """Anywhere on the arc of Example 6.4.1 (x, y > 0, away from dphi/dq1 = 0): Q(X(q)) = q,
+    the constraint force has no free component (J T_m e_2 = 0), and a velocity tangent to
+    the constraint has x_1' = 0 and J q' = 0."""
+    _, _, con = setup
+    q = con.joint_position([q2], [0.5, q2])
+    p = con.end_effector(q)
+    if not (p[0] > 0.05 and p[1] > 0.05):
+        return
+    qd = con.t_m(q) @ np.array([0.0, rate])
+    x, xd = con.reduced(q, qd)
+    assert abs(x[0]) < 1e-12 and abs(xd[0]) < 1e-12 and xd[1] == pytest.approx(rate)
+    np.testing.assert_allclose(con.joint_position([x[1]], q), q, atol=1e-12)
+    assert abs(con.jacobian(q) @ con.t_m(q)[:, 1]) < 1e-12
+    assert abs(con.jacobian(q) @ qd) < 1e-12
