@@ -24,7 +24,7 @@ not taken). The claims, assumptions and run folders are the plant scenarios' own
     [constrained.simulation]                 # t_final, n_points, Ts, baumgarte, drift_tol, ...
     [[design]]                               # label, method = "constrained", force, adaptation,
                                              # kd, Lambda1, Lambda2, A_f, Gamma, phat0, sigma,
-                                             # sigma0, feedback, K2
+                                             # sigma0, feedback, K2, K (the joint stiffness)
 """
 
 from __future__ import annotations
@@ -90,6 +90,7 @@ _SIM = (
 _DESIGN = (
     "label",
     "method",
+    "K",
     "force",
     "adaptation",
     "kd",
@@ -405,11 +406,13 @@ def _run_one(scenario: ConstrainedScenario, spec: ConstrainedDesignSpec, dyn: An
     o: dict[str, Any] = {
         k: (tuple(v) if k == "phat0" else v)
         for k, v in spec.options.items()
-        if k not in ("feedback", "K2")
+        if k not in ("feedback", "K2", "K")
     }
     free = list(con.free)
     q0, q1 = np.asarray(c["_q0"]), np.asarray(c["_q1"])
-    flex = c.get("flexible") or {}
+    flex = dict(c.get("flexible") or {})
+    if "K" in spec.options:  # a design may stiffen the joints of [constrained.flexible]
+        flex["K"] = spec.options["K"]
     ptrue = scenario.plant.true_values if scenario.plant else None
     try:
         law = ConstrainedLaw(
