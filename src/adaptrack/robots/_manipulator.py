@@ -167,8 +167,10 @@ class Manipulator:
         return tuple(v for link in self.links for v in standard_parameters(link))
 
     # ------------------------------------------------------------------ programs
-    @cached_property
     def _passes(self) -> Passes:
+        # A fresh builder per program: sharing temporaries between programs would make
+        # each program's text (and its floating-point operation order) depend on which
+        # programs the process built before, while the kernel cache is keyed by the model.
         chain = Chain(joints=self.joints, links=self.links, gravity=self.gravity)
         return Passes(chain, self.q, self.qd, self.qdd, self.qr_d, self.qr_dd)
 
@@ -201,7 +203,7 @@ class Manipulator:
             )
         cache = self._programs
         if name not in cache:
-            p = self._passes
+            p = self._passes()
             if name == "tau":
                 cache[name] = p.torque()
             elif name == "M":

@@ -40,7 +40,7 @@ __all__ = ["BACKENDS", "Builder", "Program", "compile_program"]
 
 #: Compilation backends: numba (machine code, cached on disk) or plain Python.
 BACKENDS = ("numba", "python")
-_GENERATORS = ("_program.py", "_rnea.py", "_base.py", "_chain.py")
+_GENERATORS = ("_program.py", "_rnea.py", "_base.py", "_chain.py", "_manipulator.py")
 
 
 @functools.cache
