@@ -25,18 +25,29 @@ from ._singular_perturbation import singular_perturbation_bound as singular_pert
 from ._stability_radius import patel_toda_bound as patel_toda_bound
 from ._stability_radius import stability_radius as stability_radius
 
+# equilibria for an output value and linear models at them
+from ._trim import TRIM_ATOL as TRIM_ATOL
+from ._trim import LinearModel as LinearModel
+from ._trim import TrimPoint as TrimPoint
+from ._trim import linearize as linearize
+from ._trim import trim as trim
+
 __all__ = [
     "MIN_SAMPLES",
     "ROBUSTNESS_CASES",
     "SLACK_FACTOR",
+    "TRIM_ATOL",
     "CombinedRobustness",
+    "LinearModel",
     "LinearizedLoop",
     "LyapunovCheck",
     "Metrics",
     "SingularPerturbationBound",
+    "TrimPoint",
     "combined_robustness",
     "derived_signal",
     "extra_metrics",
+    "linearize",
     "linearize_closed_loop",
     "lyapunov_check",
     "metrics",
@@ -45,4 +56,5 @@ __all__ = [
     "singular_perturbation_bound",
     "slow_fast_matrix",
     "stability_radius",
+    "trim",
 ]

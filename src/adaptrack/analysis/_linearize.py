@@ -95,7 +95,7 @@ def _control(
     design: Design, plant: Plant, estimates: Sequence[float] | None, x_star: dict
 ) -> tuple[sp.Matrix, tuple[float, ...], str]:
     """The design's u as expressions in x, with every other symbol given a number."""
-    if design.plant != plant.reduce():
+    if design.plant != plant.design_model():
         raise AnalysisError(
             f"design {design.method!r} was built for plant {design.plant.name!r}, not for "
             f"{plant.name!r} at mu = 0; build the design on plant.reduce() (or on plant)"
