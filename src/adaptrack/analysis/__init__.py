@@ -5,6 +5,9 @@ Definitions of every number are in ``docs/metrics.md``.
 
 from ._extra import derived_signal as derived_signal
 from ._extra import extra_metrics as extra_metrics
+from ._gain_guidance import ADAPTATION_TIME_FACTOR as ADAPTATION_TIME_FACTOR
+from ._gain_guidance import GainGuidance as GainGuidance
+from ._gain_guidance import gain_guidance as gain_guidance
 
 # combined stability robustness, §7.4 (docs/robustness.md)
 from ._linearize import LinearizedLoop as LinearizedLoop
@@ -33,11 +36,13 @@ from ._trim import linearize as linearize
 from ._trim import trim as trim
 
 __all__ = [
+    "ADAPTATION_TIME_FACTOR",
     "MIN_SAMPLES",
     "ROBUSTNESS_CASES",
     "SLACK_FACTOR",
     "TRIM_ATOL",
     "CombinedRobustness",
+    "GainGuidance",
     "LinearModel",
     "LinearizedLoop",
     "LyapunovCheck",
@@ -47,6 +52,7 @@ __all__ = [
     "combined_robustness",
     "derived_signal",
     "extra_metrics",
+    "gain_guidance",
     "linearize",
     "linearize_closed_loop",
     "lyapunov_check",

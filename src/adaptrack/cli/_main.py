@@ -248,6 +248,14 @@ def _run_line(prefix: str, i: int, total: int, run) -> str:
     )
 
 
+def _print_guidance(runs: Sequence[Any]) -> None:
+    """The effective adaptation gain and the suggested starting gain of each adaptive run."""
+    for run in runs:
+        if run.guidance is not None:
+            for line in run.guidance.lines():
+                print(f"{run.label}: {line}")
+
+
 def _run(args: argparse.Namespace) -> int:
     from ..report import write_run_report
     from ..scenarios import load_scenario, run_scenario
@@ -263,6 +271,7 @@ def _run(args: argparse.Namespace) -> int:
         result = run_scenario(scenario, out_dir=staging, progress=progress)
         _refuse_if_all_failed_at_start(result.runs)
         path = _final(write_run_report(result), staging, args.out)
+    _print_guidance(result.runs)
     for c in result.claims:
         print(f"{c.claim.id}: {c.verdict}")
     print(f"wrote {path.parent}")
@@ -287,6 +296,7 @@ def _compare(args: argparse.Namespace) -> int:
     for r in comp.rows:
         tail = "undefined" if r["max_abs_e1_tail"] is None else f"{r['max_abs_e1_tail']:.3g}"
         print(f"{r['label']}: {r['status']}, max_abs_e1_tail {tail}")
+    _print_guidance(comp.result.runs)
     for c in comp.result.claims:
         print(f"{c.claim.id}: {c.verdict}")
     print(f"wrote {out_dir}")

@@ -26,7 +26,7 @@ from ._figures import (
     state_figure,
     tracking_figure,
 )
-from ._html import _e, badge, html_document, table
+from ._html import _e, badge, guidance_table, html_document, table
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -74,6 +74,7 @@ def _page(comp: Comparison, pngs: dict[str, bytes]) -> str:
         "a run that stopped early is measured up to where it stopped.</p>",
         "<h2>Metrics</h2>",
         metrics,
+        guidance_table(comp.result.runs),
     ]
     if comp.result.claims:
         claims = [

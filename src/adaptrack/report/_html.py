@@ -154,6 +154,57 @@ def _settings(result: ScenarioResult) -> str:
         table(("setting", "value"), rows)
         + "<h4>Designs</h4>"
         + table(("run", "method", "options"), designs)
+        + guidance_table(result.runs)
+    )
+
+
+def _numbers_text(values: Any) -> str:
+    """``[1, 0.25]`` or ``[[2, 0], [0, 2]]`` with 4 significant digits."""
+    if getattr(values, "ndim", 1) == 2:
+        return "[" + ", ".join(_numbers_text(row) for row in values) + "]"
+    return "[" + ", ".join(f"{float(v):.4g}" for v in values) + "]"
+
+
+def guidance_table(runs: Sequence[Any]) -> str:
+    """The adaptation gain W of each adaptive run and the suggested starting W (HTML).
+
+    Parameters
+    ----------
+    runs : sequence of RunResult
+        Runs of a scenario; those without ``guidance`` (not adaptive) are left out.
+
+    Returns
+    -------
+    str
+        ``<h4>Adaptation gains</h4>`` and a table, or ``""`` when no run is adaptive.
+    """
+    rows = []
+    for r in runs:
+        g = getattr(r, "guidance", None)
+        if g is None:
+            continue
+        rows.append(
+            (
+                r.label,
+                ", ".join(g.estimate_names),
+                _numbers_text(g.adaptation_gain),
+                _numbers_text(g.tau_rms),
+                "none" if g.suggested is None else _numbers_text(g.suggested.diagonal()),
+                f"T_a = {g.adaptation_time:.3g} s, Delta = {_numbers_text(g.uncertainty)}"
+                + (f"; {g.note}" if g.note else ""),
+            )
+        )
+    if not rows:
+        return ""
+    return (
+        "<h4>Adaptation gains</h4><p>W of phat' = W tau as the run used it; tau measured "
+        "along the nominal run (W = 0: the estimates stay at phat(0)); suggested W_jj = "
+        "Delta_j / (T_a RMS tau_j), the rule of docs/synthesis.md: a starting point for a "
+        "first try, not a guarantee.</p>"
+        + table(
+            ("run", "estimates", "W", "RMS tau (nominal)", "suggested diag W", "rule inputs"),
+            rows,
+        )
     )
 
 

@@ -64,6 +64,9 @@ class RunResult:
     lyapunov: LyapunovCheck
     seconds: float
     kernel_key: str
+    #: the effective adaptation gain and a suggested starting gain (adaptive runs;
+    #: :func:`adaptrack.analysis.gain_guidance`), None otherwise
+    guidance: Any = field(default=None, repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -213,8 +216,15 @@ def kernel_key(design: Any, trajectory: Any = None) -> str:
     return hashlib.sha256(design.content_key().encode()).hexdigest()[:20]
 
 
-def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) -> RunResult:
-    """Synthesize ``spec`` for the scenario's plant, simulate it and measure the run."""
+def simulate_design(
+    scenario: Scenario, spec: DesignSpec, analysis: Any = None, *, guidance: bool = True
+) -> RunResult:
+    """Synthesize ``spec`` for the scenario's plant, simulate it and measure the run.
+
+    With ``guidance`` (the default), an adaptive run also carries its
+    :func:`~adaptrack.analysis.gain_guidance` (one more run, W = 0, on the same kernels).
+    """
+    from ..analysis import gain_guidance
     from ..sim import SimOptions, SimulationError, simulate
 
     sim = scenario.simulation
@@ -243,6 +253,19 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
             f"simulation ({spec.label!r}): {exc}", source=_where(scenario)
         ) from None
     m = metrics(traj, tail_fraction=TAIL_FRACTION)
+    seconds = time.perf_counter() - t0  # the run itself, not its guidance
+    advice = None
+    if guidance and design.adaptation is not None:
+        advice = gain_guidance(
+            design,
+            reference=reference,
+            t_final=sim.t_final,
+            t_eval=t_eval,
+            x0=x0,
+            c0=c0,
+            options=SimOptions(**opts),
+            backend=sim.backend,
+        )
     return RunResult(
         spec=spec,
         design=design,
@@ -250,8 +273,9 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
         metrics=m,
         extra=extra_metrics(traj, m, tail_fraction=TAIL_FRACTION),
         lyapunov=lyapunov_check(traj, design=design),
-        seconds=time.perf_counter() - t0,
+        seconds=seconds,
         kernel_key=kernel_key(design, traj),
+        guidance=advice,
     )
 
 
@@ -286,7 +310,7 @@ def _sweep(
             spec = dataclasses.replace(
                 base, options=opts, label=f"{base.label} Gamma={gamma:g} P0x{scale:g}"
             )
-            run = simulate_design(scenario, spec, analysis)
+            run = simulate_design(scenario, spec, analysis, guidance=False)
             report(run)
             swapped = dict(runs)
             # the claims select runs by label: the sweep run stands in under the base label
