@@ -34,6 +34,7 @@ from ._specs import (
     parse_sensitivity,
     parse_simulation,
 )
+from ._stops import StopSpec, parse_stops
 
 __all__ = [
     "QUICK_N_POINTS",
@@ -56,6 +57,7 @@ _TOP_KEYS = (
     "claim",
     "assumption",
     "sensitivity",
+    "stop",
 )
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*")  # whole name: checked with fullmatch
 #: ``--quick`` runs stop at this time (or earlier when t_final is shorter) ...
@@ -84,6 +86,8 @@ class Scenario:
     claims, assumptions, sensitivity
         The thesis's claims with their checks, the settings the thesis does
         not give (and what was chosen), and an optional sensitivity sweep.
+    stops
+        The ``[[stop]]`` tables: user stop events of every run (:class:`StopSpec`).
     path
         The scenario file (None for text parsed without a file).
     quick
@@ -105,6 +109,11 @@ class Scenario:
     sensitivity: SensitivitySpec | None = None
     path: str | None = None
     quick: bool = False
+    stops: tuple[StopSpec, ...] = ()
+
+    def events(self) -> tuple[Any, ...]:
+        """The ``[[stop]]`` tables as ``adaptrack.sim.StopEvent`` objects."""
+        return tuple(s.event(self.plant) for s in self.stops)
 
     @property
     def groups(self) -> tuple[str, ...]:
@@ -153,6 +162,8 @@ class Scenario:
             "claims": [c.to_dict() for c in self.claims],
             "assumptions": [a.to_dict() for a in self.assumptions],
             "sensitivity": self.sensitivity.to_dict() if self.sensitivity else None,
+            # only where given, so the config.json of earlier scenarios stays the same
+            **({"stops": [s.to_dict() for s in self.stops]} if self.stops else {}),
         }
 
 
@@ -274,6 +285,7 @@ def parse_scenario(
     for dup in sorted({i for i in ids if ids.count(i) > 1}):
         problems.append(f"claim: id {dup!r} is used more than once")
     assumptions = [parse_assumption(a) for a in top.tables("assumption")]
+    stops = parse_stops(top.tables("stop"), plant)
     sens_fields = top.table("sensitivity")
     sensitivity = (
         parse_sensitivity(sens_fields, designs, [c for c in claims if c is not None])
@@ -300,4 +312,5 @@ def parse_scenario(
         assumptions=tuple(a for a in assumptions if a is not None),
         sensitivity=sensitivity,
         path=None,
+        stops=stops,
     )

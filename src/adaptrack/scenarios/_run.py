@@ -234,6 +234,8 @@ def simulate_design(
     opts: dict[str, Any] = {
         k: tuple(v) if isinstance(v, list) else v for k, v in sim.options().items()
     }
+    if scenario.stops:
+        opts["events"] = scenario.events()
     reference, x0 = _references(scenario), np.asarray(sim.x0, dtype=float)
     c0 = _initial_state(scenario, spec, design, x0, reference)
     try:
