@@ -8,7 +8,7 @@ specs (:mod:`._specs`) to one of the two backends (:mod:`._numba_backend`,
 from __future__ import annotations
 
 from collections import OrderedDict
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -41,6 +41,8 @@ def compile_kernels(
     stops: Sequence[sp.Expr] = (),
     backend: str = "numba",
     cache_dir: str | Path | None = None,
+    parameter_drift: Mapping[sp.Symbol, sp.Expr] | None = None,
+    measurement_noise: Sequence[sp.Expr] | None = None,
 ) -> Kernels:
     """Compile a design, a simulated plant and a reference into numeric kernels.
 
@@ -71,6 +73,12 @@ def compile_kernels(
     cache_dir
         Folder of the generated module files; default ``$ADAPTRACK_CACHE_DIR`` or
         ``~/.cache/adaptrack/kernels``.
+    parameter_drift
+        Optional ``{parameter symbol: p(t)}``: the simulated plant's right-hand side (and
+        the Lyapunov function's true p) use these expressions in t instead of the run's p.
+    measurement_noise
+        Optional ``n(t)``, one expression in t per plant state: the control law, the
+        controller's right-hand side and the guard read ``x + n(t)``.
 
     Returns
     -------
@@ -145,6 +153,8 @@ def compile_kernels(
             dist_matrix if has_disturbance else None,
             stop_exprs,
             str(cache_dir),
+            None if parameter_drift is None else tuple(sorted(parameter_drift.items(), key=str)),
+            None if measurement_noise is None else tuple(measurement_noise),
         )
         try:
             hit = _MEMO.get(memo_key)
@@ -154,7 +164,13 @@ def compile_kernels(
             _MEMO.move_to_end(memo_key)
             return hit
     specs = kernel_specs(
-        design, plant, ref_matrix, dist_matrix if has_disturbance else None, stop_exprs
+        design,
+        plant,
+        ref_matrix,
+        dist_matrix if has_disturbance else None,
+        stop_exprs,
+        parameter_drift=parameter_drift,
+        measurement_noise=measurement_noise,
     )
     if backend == "numba":
         funcs, meta = numba_kernels(design, plant, specs, has_disturbance, cache_dir)

@@ -23,7 +23,7 @@ Kernels (numba njit, fastmath off, write into ``out`` arrays, no allocation)::
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -101,6 +101,9 @@ def kernel_specs(
     reference: sp.ImmutableMatrix | None,
     disturbance: sp.ImmutableMatrix | None,
     stops: Sequence[sp.Expr] = (),
+    *,
+    parameter_drift: Mapping[sp.Symbol, sp.Expr] | None = None,
+    measurement_noise: Sequence[sp.Expr] | None = None,
 ) -> list[KernelSpec]:
     """Validated kernel descriptions (see the module docstring).
 
@@ -113,6 +116,11 @@ def kernel_specs(
     stops
         Stop functions in the plant states and :data:`TIME` (the run stops when one
         changes sign).
+    parameter_drift, measurement_noise
+        Time-varying true parameters ``{p_j: p_j(t)}`` substituted into the plant's
+        right-hand side and the Lyapunov function, and the noise ``n(t)`` (one per state)
+        whose ``x + n(t)`` replaces x in the control, the controller's right-hand side and
+        the guard (see ``compile_kernels``).
 
     Raises
     ------
@@ -167,14 +175,33 @@ def kernel_specs(
         else (sp.Float(0.0),)
     )
     guard = (sp.sympify(design.guard).xreplace(consts),)
-    _check_free(rhs, set(x) | set(u) | set(p), "plant rhs", problems)
+    # time-varying parameters and measurement noise: substitutions in t (TIME)
+    drift_time: tuple[sp.Symbol, ...] = ()
+    noise_time: tuple[sp.Symbol, ...] = ()
+    if parameter_drift:
+        drift = {k: sp.sympify(v).xreplace(consts) for k, v in parameter_drift.items()}
+        stray = sorted(str(k) for k in drift if k not in set(p))
+        if stray:
+            problems.append(f"parameter_drift names {stray}, not plant parameters")
+        drift_time = _time_symbols(tuple(drift.values()), "parameter_drift", problems)
+        rhs = tuple(e.xreplace(drift) for e in rhs)
+        lyap = tuple(e.xreplace(drift) for e in lyap)
+    if measurement_noise is not None:
+        noise = col(sp.ImmutableMatrix(list(measurement_noise)), len(x), "measurement_noise")
+        noise_time = _time_symbols(noise, "measurement_noise", problems)
+        measured = {xi: xi + ni for xi, ni in zip(x, noise, strict=False) if ni != 0}
+        control = tuple(e.xreplace(measured) for e in control)
+        c_rhs = tuple(e.xreplace(measured) for e in c_rhs)
+        guard = tuple(e.xreplace(measured) for e in guard)
+    times = set(drift_time) | set(noise_time)
+    _check_free(rhs, set(x) | set(u) | set(p) | times, "plant rhs", problems)
     _check_free(outputs, set(x), "plant outputs", problems)
     xcrd = set(x) | set(c) | set(r) | set(d)
-    _check_free(control, xcrd, "design.control", problems)
-    _check_free(c_rhs, xcrd | set(u), "design.controller_rhs", problems)
+    _check_free(control, xcrd | times, "design.control", problems)
+    _check_free(c_rhs, xcrd | set(u) | times, "design.controller_rhs", problems)
     _check_free(error, xcrd, "design.error", problems)
-    _check_free(lyap, xcrd | set(p), "design.lyapunov", problems)
-    _check_free(guard, xcrd, "design.guard", problems)
+    _check_free(lyap, xcrd | set(p) | times, "design.lyapunov", problems)
+    _check_free(guard, xcrd | times, "design.guard", problems)
     ref_exprs: tuple[sp.Expr, ...] = ()
     ref_time: tuple[sp.Symbol, ...] = ()
     if reference is not None:
@@ -202,6 +229,7 @@ def kernel_specs(
             exprs=rhs,
             out="out",
             doc=f"x' = F(x, u, p) of plant {plant.name}.",
+            time=drift_time,
         ),
         KernelSpec(
             name="control",
@@ -210,6 +238,7 @@ def kernel_specs(
             exprs=control,
             out="out_u",
             doc="u = u(x, c, r, d), before saturation.",
+            time=noise_time,
         ),
         KernelSpec(
             name="controller_rhs",
@@ -218,6 +247,7 @@ def kernel_specs(
             exprs=c_rhs,
             out="out",
             doc="c' = c'(x, c, u, r, d) (u: the applied input).",
+            time=noise_time,
         ),
         KernelSpec(
             name="error",
@@ -234,6 +264,7 @@ def kernel_specs(
             exprs=lyap,
             out=None,
             doc="Lyapunov function V(x, c, r, d, p) (0 when the design has none).",
+            time=drift_time,
         ),
         KernelSpec(
             name="guard",
@@ -242,6 +273,7 @@ def kernel_specs(
             exprs=guard,
             out=None,
             doc="Guard (beta_hat or det S_hat): the run stops when it nears 0.",
+            time=noise_time,
         ),
         KernelSpec(
             name="output",

@@ -26,6 +26,7 @@ from .._errors import AdaptrackError
 from ..model import Plant
 from ..model._expr import parse_expression
 from ._designs import DesignSpec
+from ._perturbations import parse_drift, parse_noise
 from ._schema import MISSING, Fields
 
 __all__ = [
@@ -263,9 +264,13 @@ class SimulationSpec:
     x0: tuple[float, ...] = ()
     backend: str = "numba"
     engine: str | None = None
+    noise: dict[str, Any] | None = None
+    parameter_drift: dict[str, str] | None = None
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of ``SimOptions`` (those that are set)."""
+        from ..sim import MeasurementNoise
+
         keys = (
             "rtol",
             "atol",
@@ -277,11 +282,20 @@ class SimulationSpec:
             "guard_min",
             "max_steps",
             "engine",
+            "parameter_drift",
         )
-        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+        out = {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+        if self.noise is not None:
+            out["noise"] = MeasurementNoise(**self.noise)
+        return out
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+        out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+        # the newer keys only where given, so the config.json of earlier scenarios stays
+        for key in ("noise", "parameter_drift"):
+            if out[key] is None:
+                del out[key]
+        return out
 
 
 def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> SimulationSpec | None:
@@ -301,6 +315,8 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         "x0",
         "backend",
         "engine",
+        "noise",
+        "parameter_drift",
     )
     f.allow(keys)
     n0 = len(problems)
@@ -357,6 +373,12 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         if engine not in ("generic", "specialized"):
             f.fail(f"must be 'generic' or 'specialized'; got {engine!r}", key="engine")
         kw["engine"] = engine
+    noise = f.table("noise")
+    if noise is not None:
+        kw["noise"] = parse_noise(noise, plant)
+    drift = f.table("parameter_drift")
+    if drift is not None:
+        kw["parameter_drift"] = parse_drift(drift, plant)
     if len(problems) > n0 or kw["t_final"] is MISSING:
         return None
     return SimulationSpec(**kw)

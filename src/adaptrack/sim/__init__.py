@@ -3,6 +3,7 @@
 See ``docs/simulation.md``.
 """
 
+from ._noise import MeasurementNoise as MeasurementNoise
 from ._options import DEFAULT_MEMORY_BUDGET as DEFAULT_MEMORY_BUDGET
 from ._options import SimOptions as SimOptions
 from ._options import SimulationError as SimulationError
@@ -23,6 +24,7 @@ __all__ = [
     "DEFAULT_MEMORY_BUDGET",
     "MAX_GRID_POINTS",
     "MIN_SPAN",
+    "MeasurementNoise",
     "SimOptions",
     "SimulationError",
     "SimulationOptionsError",

@@ -137,6 +137,16 @@ class SimOptions:
         of a batch together; default :data:`DEFAULT_MEMORY_BUDGET`, 2 GiB); a
         larger request is refused before it starts, with the estimate. ``math.inf``
         switches the check off.
+    noise
+        Optional :class:`~adaptrack.sim.MeasurementNoise`: the controller (its law, its
+        update and its guard) sees ``x + n(t)``, a seeded band-limited sum of sinusoids;
+        the plant, the recorded x, e and V use the true state.
+    parameter_drift
+        Optional time-varying true parameters: ``{parameter name: p(t)}``, each a SymPy
+        expression in ``t = sympy.Symbol("t", real=True)`` or the text of one (read by the
+        model files' safe parser), for example ``{"p1": "2 + 0.5*sin(t)"}``. The simulated
+        plant (and the Lyapunov function's true p) use p(t); the run's ``p`` still gives
+        the parameters that do not drift.
 
     Raises
     ------
@@ -163,6 +173,8 @@ class SimOptions:
     engine: str = "generic"
     events: tuple[StopEvent, ...] = ()
     memory_budget: float = DEFAULT_MEMORY_BUDGET
+    noise: Any = None
+    parameter_drift: Any = None
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -247,8 +259,13 @@ class SimOptions:
             problems.append(
                 f"memory_budget must be > 0 bytes (math.inf: no limit); got {self.memory_budget!r}"
             )
+        from ._perturb import check_drift, check_noise
+
+        check_noise(self.noise, problems)
+        drift = check_drift(self.parameter_drift, problems)
         if problems:
             raise SimulationOptionsError("invalid SimOptions: " + "; ".join(problems))
+        setv(self, "parameter_drift", drift)
         setv(self, "events", events)
         setv(self, "memory_budget", budget)
         setv(self, "rtol", rtol)
@@ -274,4 +291,11 @@ class SimOptions:
             del out["events"]
         if self.memory_budget == DEFAULT_MEMORY_BUDGET:
             del out["memory_budget"]
+        for name in ("noise", "parameter_drift"):
+            if getattr(self, name) is None:
+                del out[name]
+        if self.noise is not None:
+            out["noise"] = self.noise.as_dict()
+        if self.parameter_drift is not None:
+            out["parameter_drift"] = {k: str(v) for k, v in self.parameter_drift}
         return out

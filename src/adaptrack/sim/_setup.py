@@ -19,6 +19,7 @@ import sympy as sp
 
 from ..codegen import TIME, Kernels, compile_kernels
 from ._options import SimOptions, SimulationError, SimulationOptionsError
+from ._perturb import drift_map, noise_expressions
 
 if TYPE_CHECKING:
     from ..model import Plant
@@ -54,7 +55,8 @@ _REFERENCE_PROBES = 257
 # reused while its entry lives); Designs, Plants, References and SimOptions are
 # immutable, a mutable SymPy matrix as the reference is not cached.
 _STATIC: OrderedDict[tuple[Any, ...], tuple[tuple[Any, ...], Any]] = OrderedDict()
-_STATIC_SIZE = 48  # six entries per design (reference, stops, kernels, check, labels, options)
+_STATIC_SIZE = 56  # seven entries per design (reference, stops, perturbations, kernels, check,
+# labels, options)
 
 
 def cached(tag: str, objects: tuple[Any, ...], build: Callable[[], Any]) -> Any:
@@ -373,11 +375,19 @@ def setup_run(
     if problems:
         raise SimulationError("; ".join(problems))
     stops, stop_names, n_domain = cached("stops", (plant, options), lambda: _stops(plant, options))
+    drift, noise = cached(
+        "perturbations",
+        (plant, options),
+        lambda: (
+            drift_map(plant, options.parameter_drift),
+            noise_expressions(plant, options.noise),
+        ),
+    )
     # keyed by identity: comparing SymPy matrices for compile_kernels' memo costs more
     # than a short run
     kernels = cached(
         "kernels",
-        (design, plant, ref, options.disturbance, stops, backend, cache_dir),
+        (design, plant, ref, options.disturbance, stops, backend, cache_dir, drift, noise),
         lambda: compile_kernels(
             design,
             plant,
@@ -386,6 +396,8 @@ def setup_run(
             stops=stops,
             backend=backend,
             cache_dir=cache_dir,
+            **({"parameter_drift": drift} if drift else {}),
+            **({"measurement_noise": noise} if noise else {}),
         ),
     )
     # once per reference, design and span (a few hundred kernel calls, ~0.3 ms)
