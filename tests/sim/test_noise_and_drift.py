@@ -134,3 +134,14 @@ def test_drift_as_sympy_and_refusals():
         SimOptions(parameter_drift={"a": x})
     with pytest.raises(ValueError, match=r"parameter_drift\.a"):
         SimOptions(parameter_drift={"a": "__import__('os')"})
+
+
+def test_to_pandas_names_estimate_and_true_parameter():
+    design = pole_placement(PLANT, poles=[-2.0], adaptation_gain=3.0, phat0=[0.0])
+    opts = SimOptions(parameter_drift={"a": "1 + 0.5*sin(2*t)"})
+    run = simulate(design, reference=sinusoid(0.5, 1.0), t_final=1.0, x0=[0.2], options=opts)
+    df = run.to_pandas()
+    np.testing.assert_array_equal(df["phat:a"].to_numpy(), run.phat[:, 0])
+    np.testing.assert_allclose(
+        df["p_true:a"].to_numpy(), 1 + 0.5 * np.sin(2 * run.t), rtol=ROUNDING_RTOL
+    )

@@ -111,8 +111,10 @@ def test_pandas_columns_and_attrs():
     np.testing.assert_array_equal(df.index.to_numpy(), traj.t)
     assert list(df.columns) == [
         "x:x1", "x:θ", "c:phat1", "c:phat2", "c:filter", "u:tau", "y:y", "y_d:y",
-        "r:r1", "r:r2", "r:r3", "e:e1", "e:e2", "phat:a", "phat:b", "V", "guard",
+        "r:r1", "r:r2", "r:r3", "e:e1", "e:e2", "phat:a", "phat:b", "p_true:a", "p_true:b",
+        "V", "guard",
     ]  # fmt: skip
+    np.testing.assert_array_equal(df["p_true:b"].to_numpy(), np.full(traj.t.size, -0.25))
     np.testing.assert_array_equal(df["phat:b"].to_numpy(), traj.phat[:, 1])
     np.testing.assert_array_equal(df["e:e1"].to_numpy(), traj.e1)
     assert df.attrs["status"] == "OK" and df.attrs["nfev"] == 1234

@@ -141,6 +141,30 @@ def _netcdf_number(value: int) -> int | float:
     return value if _INT32[0] <= value <= _INT32[1] else float(value)
 
 
+def _true_parameter_columns(traj: Trajectory) -> dict[str, np.ndarray]:
+    """``p_true:<name>`` beside ``phat:<name>``: the simulated plant's value of each
+    estimated parameter at every time (p(t) where ``parameter_drift`` set one)."""
+    names, values = traj.parameter_names, traj.true_parameters
+    width = _columns(traj, "phat").shape[1]
+    if width == 0 or width != len(values) or len(names) != len(values):
+        return {}
+    t = np.asarray(traj.t, dtype=float)
+    drift = (traj.settings or {}).get("parameter_drift") or {}
+    out = {}
+    for name, value in zip(names, values, strict=True):
+        column = np.full(t.shape, float(value))
+        if name in drift:
+            import sympy as sp
+
+            from ..codegen import TIME
+            from ..model._expr import parse_expression
+
+            expr = parse_expression(str(drift[name]), {"t": TIME}, field=f"drift {name}")
+            column = np.broadcast_to(sp.lambdify(TIME, expr, "numpy")(t), t.shape).astype(float)
+        out[f"p_true:{name}"] = column
+    return out
+
+
 def to_pandas(traj: Trajectory) -> pd.DataFrame:
     """One column per signal, indexed by time; see :meth:`Trajectory.to_pandas`."""
     import pandas as pd
@@ -151,6 +175,7 @@ def to_pandas(traj: Trajectory) -> pd.DataFrame:
         names = getattr(traj, names_field) if names_field else None
         for j, label in enumerate(column_labels(names, arr.shape[1], stem)):
             data[f"{var}:{label}"] = arr[:, j]
+    data.update(_true_parameter_columns(traj))
     if traj.V is not None:
         data["V"] = np.asarray(traj.V, dtype=float)
     data["guard"] = np.asarray(traj.guard, dtype=float)

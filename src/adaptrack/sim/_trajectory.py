@@ -183,7 +183,10 @@ class Trajectory:
 
         Columns are ``"<array>:<name>"``: ``x:<state>``, ``c:<controller state>``,
         ``u:<input>``, ``y:<output>``, ``y_d:<output>``, ``r:r1..``, ``e:e1..``,
-        ``phat:<parameter>``, then ``V`` (absent when None) and ``guard``. Where
+        ``phat:<parameter>``, ``p_true:<parameter>`` (the simulated plant's value of
+        each estimated parameter at every time: the constant true value, or p(t) under
+        ``SimOptions.parameter_drift``; absent when the run has no estimates), then
+        ``V`` (absent when None) and ``guard``. Where
         a names tuple does not label every column, ``<stem>1, <stem>2, ...``
         are used. ``df.attrs`` holds status (name), reason, t_stop, label,
         plant, design, nfev, nsteps, true_parameters, names and settings.
