@@ -145,3 +145,64 @@ def test_to_pandas_names_estimate_and_true_parameter():
     np.testing.assert_allclose(
         df["p_true:a"].to_numpy(), 1 + 0.5 * np.sin(2 * run.t), rtol=ROUNDING_RTOL
     )
+
+
+SCENARIO = """
+name = "noisy"
+plant = "first.toml"
+[reference]
+kind = "constant"
+value = 0.0
+[simulation]
+t_final = 0.64
+n_points = 4001
+rtol = 1e-9
+atol = 1e-12
+backend = "numpy"
+x0 = [0.3]
+[simulation.noise]
+std = { x = 0.02 }
+bandwidth = 25.0
+seed = 11
+components = 16
+[simulation.parameter_drift]
+a = "1 + 0.5*sin(2*t)"
+[[design]]
+label = "exact"
+method = "exact"
+poles = [-3.0]
+"""
+FIRST = """
+name = "first"
+states = ["x"]
+inputs = ["u"]
+[parameters]
+a = 1.0
+[dynamics]
+x = "a*x + u"
+[outputs]
+y = "x"
+"""
+
+
+def test_scenario_file_fields(tmp_path):
+    from adaptrack.scenarios import ScenarioError, parse_scenario, run_scenario
+
+    (tmp_path / "first.toml").write_text(FIRST)
+    scenario = parse_scenario(SCENARIO, base_dir=tmp_path)
+    (run,) = run_scenario(scenario).runs
+    traj = run.trajectory
+    assert traj.ok and traj.settings["noise"]["seed"] == 11
+    # exact law on the nominal a = 1: u = (k - 1) x_m = -4 x_m, whatever a(t) does
+    seen = -traj.u[:, 0] / 4.0 - traj.x[:, 0]
+    np.testing.assert_allclose(seen, NOISE.evaluate(["x"], traj.t)[:, 0], atol=ROUNDING_ATOL)
+    assert scenario.to_dict()["simulation"]["parameter_drift"] == {"a": "1 + 0.5*sin(2*t)"}
+    for old, new, message in (
+        ("std = { x = 0.02 }", "std = { z = 0.02 }", "simulation.noise.std.z: unknown state"),
+        ("seed = 11", "seed = -1", "simulation.noise.seed: must be >= 0"),
+        ('a = "1 + 0.5*sin(2*t)"', 'b = "t"', "simulation.parameter_drift.b: unknown key"),
+        ('a = "1 + 0.5*sin(2*t)"', 'a = "x*t"', "simulation.parameter_drift.a"),
+    ):
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario(SCENARIO.replace(old, new), base_dir=tmp_path)
+        assert message in str(info.value)
