@@ -39,9 +39,12 @@ def _printed(capsys, *args: str, out: Path) -> list[str]:
 
 def test_quick_run_prints_the_documented_lines(tmp_path: Path, capsys):
     assert _printed(capsys, "--quick", out=tmp_path) == _block("quick-run")
-    # the run folder names the stops and records the domain's plant
+    # the run folder records the stops; the report shows the gains the run printed
     config = (tmp_path / "maglev" / "config.json").read_text()
     assert "ball falls out of range" in config and "x1 >= 0.05" in config
+    page = (tmp_path / "maglev" / "report.html").read_text()
+    assert "<h4>Adaptation gains</h4>" in page
+    assert "<td>algorithm II, suggested W</td><td>p_hat</td><td>[[10]]</td>" in page
 
 
 def test_readme_python_snippets(monkeypatch):
