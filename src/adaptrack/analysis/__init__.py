@@ -1,6 +1,9 @@
 """Analysis of simulated runs: tracking metrics and the Lyapunov-decrease check.
 
-Definitions of every number are in ``docs/metrics.md``.
+Definitions of every number are in ``docs/metrics.md``. Also: a starting adaptation gain
+from a nominal run (:func:`gain_guidance`, rule in ``docs/synthesis.md``), trim points for
+an output value and linear models of the plant or the closed loop at them (:func:`trim`,
+:func:`linearize`), and the combined stability robustness of §7.4.
 """
 
 from ._extra import derived_signal as derived_signal
