@@ -1,10 +1,16 @@
 """Analysis of simulated runs: tracking metrics and the Lyapunov-decrease check.
 
-Definitions of every number are in ``docs/metrics.md``.
+Definitions of every number are in ``docs/metrics.md``. Also: a starting adaptation gain
+from a nominal run (:func:`gain_guidance`, rule in ``docs/synthesis.md``), trim points for
+an output value and linear models of the plant or the closed loop at them (:func:`trim`,
+:func:`linearize`), and the combined stability robustness of §7.4.
 """
 
 from ._extra import derived_signal as derived_signal
 from ._extra import extra_metrics as extra_metrics
+from ._gain_guidance import ADAPTATION_TIME_FACTOR as ADAPTATION_TIME_FACTOR
+from ._gain_guidance import GainGuidance as GainGuidance
+from ._gain_guidance import gain_guidance as gain_guidance
 
 # combined stability robustness, §7.4 (docs/robustness.md)
 from ._linearize import LinearizedLoop as LinearizedLoop
@@ -25,18 +31,32 @@ from ._singular_perturbation import singular_perturbation_bound as singular_pert
 from ._stability_radius import patel_toda_bound as patel_toda_bound
 from ._stability_radius import stability_radius as stability_radius
 
+# equilibria for an output value and linear models at them
+from ._trim import TRIM_ATOL as TRIM_ATOL
+from ._trim import LinearModel as LinearModel
+from ._trim import TrimPoint as TrimPoint
+from ._trim import linearize as linearize
+from ._trim import trim as trim
+
 __all__ = [
+    "ADAPTATION_TIME_FACTOR",
     "MIN_SAMPLES",
     "ROBUSTNESS_CASES",
     "SLACK_FACTOR",
+    "TRIM_ATOL",
     "CombinedRobustness",
+    "GainGuidance",
+    "LinearModel",
     "LinearizedLoop",
     "LyapunovCheck",
     "Metrics",
     "SingularPerturbationBound",
+    "TrimPoint",
     "combined_robustness",
     "derived_signal",
     "extra_metrics",
+    "gain_guidance",
+    "linearize",
     "linearize_closed_loop",
     "lyapunov_check",
     "metrics",
@@ -45,4 +65,5 @@ __all__ = [
     "singular_perturbation_bound",
     "slow_fast_matrix",
     "stability_radius",
+    "trim",
 ]

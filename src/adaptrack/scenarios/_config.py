@@ -34,6 +34,7 @@ from ._specs import (
     parse_sensitivity,
     parse_simulation,
 )
+from ._stops import StopSpec, parse_stops
 
 __all__ = [
     "QUICK_N_POINTS",
@@ -57,6 +58,7 @@ _TOP_KEYS = (
     "assumption",
     "sensitivity",
     "thesis_figures",
+    "stop",
 )
 #: The figures a run report draws, which ``[thesis_figures]`` may match to the source's.
 FIGURE_NAMES = ("tracking", "e1", "e2", "u", "x", "beta_hat", "phat", "V", "sensitivity")
@@ -90,6 +92,8 @@ class Scenario:
     thesis_figures
         ``(figure, label)`` pairs: which of the source's figures a report figure
         redraws (``("e1", "Fig. 3.6")``), shown in its caption.
+    stops
+        The ``[[stop]]`` tables: user stop events of every run (:class:`StopSpec`).
     path
         The scenario file (None for text parsed without a file).
     quick
@@ -112,6 +116,11 @@ class Scenario:
     thesis_figures: tuple[tuple[str, str], ...] = ()
     path: str | None = None
     quick: bool = False
+    stops: tuple[StopSpec, ...] = ()
+
+    def events(self) -> tuple[Any, ...]:
+        """The ``[[stop]]`` tables as ``adaptrack.sim.StopEvent`` objects."""
+        return tuple(s.event(self.plant) for s in self.stops)
 
     @property
     def groups(self) -> tuple[str, ...]:
@@ -160,7 +169,9 @@ class Scenario:
             "claims": [c.to_dict() for c in self.claims],
             "assumptions": [a.to_dict() for a in self.assumptions],
             "sensitivity": self.sensitivity.to_dict() if self.sensitivity else None,
-            "thesis_figures": dict(self.thesis_figures),
+            **({"thesis_figures": dict(self.thesis_figures)} if self.thesis_figures else {}),
+            # only where given, so the config.json of earlier scenarios stays the same
+            **({"stops": [s.to_dict() for s in self.stops]} if self.stops else {}),
         }
 
 
@@ -288,6 +299,7 @@ def parse_scenario(
     for dup in sorted({i for i in ids if ids.count(i) > 1}):
         problems.append(f"claim: id {dup!r} is used more than once")
     assumptions = [parse_assumption(a) for a in top.tables("assumption")]
+    stops = parse_stops(top.tables("stop"), plant)
     sens_fields = top.table("sensitivity")
     sensitivity = (
         parse_sensitivity(sens_fields, designs, [c for c in claims if c is not None])
@@ -316,6 +328,7 @@ def parse_scenario(
         sensitivity=sensitivity,
         thesis_figures=thesis_figures,
         path=None,
+        stops=stops,
     )
 
 
