@@ -102,7 +102,9 @@ def test_bad_state_vector_is_a_clear_error():
         load_robot("arm2_ex6_4_1").compile(backend="c")
 
 
-_num = st.floats(-1.0, 1.0, allow_nan=False)
+# zero or at least 1e-3 in size: a geometry entry like 1e-285 is no robot, and its
+# products underflow the base-parameter grouping's relative test
+_num = st.one_of(st.just(0.0), st.floats(1e-3, 1.0), st.floats(-1.0, -1e-3))
 _joint = st.tuples(
     st.sampled_from(["revolute", "prismatic"]),
     st.tuples(_num, _num, _num),  # xyz
