@@ -156,7 +156,7 @@ def polynomial_dual_product(
     >>> import sympy as sp
     >>> x1, x2, p = sp.symbols("x1 x2 p")
     >>> polynomial_dual_product((x2 + p*sp.sin(x1))**2, (x2 + p*sp.sin(x1), x1), (x1, x2))
-    2*p**2*x2*sin(x1)*cos(x1) + 2*p**3*sin(x1)**2*cos(x1) + 2*p*x1*sin(x1) + 2*x1*x2
+    2*p**3*sin(x1)**2*cos(x1) + 4*p**2*x2*sin(x1)*cos(x1) + 2*p*x1*sin(x1) + 2*p*x2**2*cos(x1) + 2*x1*x2
     """
     h = sp.sympify(h)
     f = [sp.sympify(fi) for fi in f]
