@@ -56,6 +56,8 @@ _NAME_FIELDS = (
     "controller_names",
     "parameter_names",
 )
+# the fast variable eta of a full-order run (absent otherwise, and from older files)
+_ETA = ("eta", "fast", "fast_names", "eta", "fast variable eta = z - theta (7.3.1)")
 _SCALAR_ATTRS = ("reason", "label", "plant", "design")
 
 
@@ -131,6 +133,8 @@ def _metadata(traj: Trajectory) -> dict[str, Any]:
     meta.update({k: str(getattr(traj, k)) for k in _SCALAR_ATTRS})
     meta["true_parameters"] = [float(v) for v in traj.true_parameters]
     meta["names"] = {k: [str(n) for n in getattr(traj, k)] for k in _NAME_FIELDS}
+    if traj.eta is not None:
+        meta["names"]["fast_names"] = [str(n) for n in traj.fast_names]
     meta["settings"] = dict(traj.settings)
     return meta
 
@@ -151,6 +155,9 @@ def to_pandas(traj: Trajectory) -> pd.DataFrame:
         names = getattr(traj, names_field) if names_field else None
         for j, label in enumerate(column_labels(names, arr.shape[1], stem)):
             data[f"{var}:{label}"] = arr[:, j]
+    if traj.eta is not None:
+        for j, label in enumerate(column_labels(traj.fast_names, traj.eta.shape[1], "eta")):
+            data[f"eta:{label}"] = np.asarray(traj.eta[:, j], dtype=float)
     if traj.V is not None:
         data["V"] = np.asarray(traj.V, dtype=float)
     data["guard"] = np.asarray(traj.guard, dtype=float)
@@ -173,6 +180,15 @@ def to_xarray(traj: Trajectory) -> xr.Dataset:
         if coords[dim] is None:
             coords[dim] = (dim, np.asarray(column_labels(names, arr.shape[1], stem), dtype=str))
         variables[var] = (("time", dim), arr, {"long_name": long_name})
+    if traj.eta is not None:
+        var, dim, _names, stem, long_name = _ETA
+        labels = column_labels(traj.fast_names, traj.eta.shape[1], stem)
+        coords[dim] = (dim, np.asarray(labels, dtype=str))
+        variables[var] = (
+            ("time", dim),
+            np.asarray(traj.eta, dtype=float),
+            {"long_name": long_name},
+        )
     if traj.V is not None:
         variables["V"] = ("time", np.asarray(traj.V, dtype=float), {"long_name": "Lyapunov V"})
     variables["guard"] = (
@@ -259,6 +275,10 @@ def from_xarray(ds: xr.Dataset, *, source: object = "dataset") -> Trajectory:
         nfev=int(attrs.get("nfev", 0)),
         nsteps=int(attrs.get("nsteps", 0)),
         settings=_attr_json(attrs, "settings", source),
+        eta=np.asarray(ds["eta"].transpose("time", "fast").values, dtype=float)
+        if "eta" in ds.variables
+        else None,
+        fast_names=tuple(names.get("fast_names", ())),
     )
 
 

@@ -86,6 +86,8 @@ def simulate(
     label: str = "",
     backend: str = "numba",
     cache_dir: str | os.PathLike[str] | None = None,
+    z0: Sequence[float] | np.ndarray | None = None,
+    mu: float | None = None,
 ) -> Trajectory:
     """Simulate one closed-loop run of ``design`` on ``plant``.
 
@@ -133,6 +135,14 @@ def simulate(
     cache_dir
         Folder of the kernel cache (default ``$ADAPTRACK_CACHE_DIR`` or
         ``~/.cache/adaptrack/kernels``).
+    z0
+        Initial fast state of a full-order plant (``plant.fast``: a design built on
+        ``plant.reduce()`` run on the plant with its fast dynamics, ``docs/robustness.md``);
+        default the quasi-steady state ``theta(x0, u(0))`` (eta(0) = 0). Only for such a
+        plant.
+    mu
+        The small parameter of a full-order plant's fast subsystem for this run
+        (default ``plant.fast.mu``). Only for such a plant.
 
     Returns
     -------
@@ -168,6 +178,15 @@ def simulate(
     >>> run.status.name, round(float(run.x[-1, 0]), 4)  # exp(-1) = 0.36788
     ('OK', 0.3679)
     """
+    if plant is not None and plant.fast is not None:
+        from ._fullorder import run_full_order
+
+        kwargs = dict(reference=reference, t_final=t_final, t_eval=t_eval, x0=x0, phat0=phat0)
+        kwargs.update(c0=c0, p=p, gains=gains, options=options, label=label, backend=backend)
+        kwargs.update(cache_dir=cache_dir)
+        return run_full_order(simulate, design, plant, z0, mu, kwargs, batch=False)  # type: ignore[no-any-return]
+    if z0 is not None or mu is not None:
+        raise SimulationError("z0 and mu apply only to a plant with a fast subsystem")
     options = _checked_options(options)
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
@@ -282,6 +301,8 @@ def simulate_batch(
     labels: Sequence[str] | None = None,
     backend: str = "numba",
     cache_dir: str | os.PathLike[str] | None = None,
+    z0: Sequence[Any] | np.ndarray | None = None,
+    mu: Sequence[float] | np.ndarray | float | None = None,
     **legacy: Any,
 ) -> list[Trajectory]:
     """Simulate N runs of one closed loop in parallel (numba ``prange``), one Trajectory each.
@@ -308,6 +329,12 @@ def simulate_batch(
         (N, len(d)) design constants, or one (default ``design.gain_values``).
     labels
         One label per run (default ``"run <i>"``).
+    z0
+        (N, r) initial fast states of a full-order plant, or one (r,); default the
+        quasi-steady state of each run (as in :func:`simulate`).
+    mu
+        (N,) values of mu of a full-order plant, one per run, or one for all (default
+        ``plant.fast.mu``); one compilation serves every mu.
     **legacy
         The earlier spellings ``x0s``, ``phat0s``, ``c0s``, ``ps``, ``gainss`` of the
         keywords above, still accepted with a ``DeprecationWarning``.
@@ -359,6 +386,15 @@ def simulate_batch(
         per_run[name] = value
         spelled[name] = old
     x0, phat0, c0, p, gains = (per_run[k] for k in ("x0", "phat0", "c0", "p", "gains"))
+    if plant is not None and plant.fast is not None:
+        from ._fullorder import run_full_order
+
+        kwargs = dict(reference=reference, t_final=t_final, t_eval=t_eval, x0=x0, phat0=phat0)
+        kwargs.update(c0=c0, p=p, gains=gains, options=options, labels=labels, backend=backend)
+        kwargs.update(cache_dir=cache_dir)
+        return run_full_order(simulate_batch, design, plant, z0, mu, kwargs, batch=True)  # type: ignore[no-any-return]
+    if z0 is not None or mu is not None:
+        raise SimulationError("z0 and mu apply only to a plant with a fast subsystem")
     options = _checked_options(options)
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant

@@ -102,6 +102,10 @@ class Trajectory:
     parameter_names, true_parameters : the simulated plant's parameters and values
     label, plant, design : names for reports
     nfev, nsteps : solver work
+    eta : (N, r) fast variable ``eta = z - theta`` (7.3.1)-(7.3.2) of a run of a
+        reduced-order design on a full-order plant, or None (names in ``fast_names``;
+        the fast states z themselves are the last r columns of x)
+    fast_names : names of the fast states (the columns of eta)
 
     Examples
     --------
@@ -142,6 +146,8 @@ class Trajectory:
     nfev: int = 0
     nsteps: int = 0
     settings: Mapping[str, Any] = field(default_factory=dict)
+    eta: np.ndarray | None = None
+    fast_names: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
