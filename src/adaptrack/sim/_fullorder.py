@@ -44,7 +44,18 @@ if TYPE_CHECKING:
     from ..model import Plant
     from ..synthesis._design import Design
 
-__all__ = ["FullOrderLoop", "full_order_loop", "full_order_trajectory", "initial_states"]
+__all__ = [
+    "FullOrderLoop",
+    "full_order_loop",
+    "full_order_trajectory",
+    "initial_states",
+    "mu_of",
+    "run_full_order",
+]
+
+# id(flat plant) -> (the plant, index of its mu state), for the flat loops built here
+_MU_INDEX: dict[int, tuple[Any, int]] = {}
+_MU_INDEX_SIZE = 256
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -166,6 +177,9 @@ def _build(design: Design, plant: Plant) -> FullOrderLoop:
     theta = (-F2z.LUsolve(F2.subs({zi: 0 for zi in fast.states}))).xreplace(consts)
     args = (sp.Matrix(slow), sp.Matrix(design.inputs), sp.Matrix(plant.parameter_symbols))
     theta_f = sp.lambdify(args, list(theta), modules="numpy", cse=True)
+    _MU_INDEX[id(flat)] = (flat, len(slow) + len(fast.states))
+    while len(_MU_INDEX) > _MU_INDEX_SIZE:  # loops rebuilt after the cache evicted them
+        del _MU_INDEX[next(iter(_MU_INDEX))]
     return FullOrderLoop(
         source=plant,
         plant=flat,
@@ -176,6 +190,14 @@ def _build(design: Design, plant: Plant) -> FullOrderLoop:
         fast_names=tuple(str(s) for s in fast.states),
         theta=theta_f,
     )
+
+
+def mu_of(plant: Any, X0: np.ndarray) -> float | None:
+    """The run's mu when ``plant`` is a flat full-order loop built here, else None."""
+    hit = _MU_INDEX.get(id(plant))
+    if hit is None or hit[0] is not plant:
+        return None
+    return float(X0[hit[1]])
 
 
 def _theta(loop: FullOrderLoop, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:

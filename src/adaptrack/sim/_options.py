@@ -16,6 +16,9 @@ __all__ = ["SimOptions", "SimulationError", "SimulationOptionsError", "StopEvent
 
 _EPS = np.finfo(float).eps
 
+#: the values of ``SimOptions.method``: automatic, explicit, the implicit methods
+METHODS = ("auto", "RK45", "Radau", "BDF")
+
 #: default of ``SimOptions.memory_budget``: the output arrays of one call (2 GiB)
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3
 
@@ -132,6 +135,12 @@ class SimOptions:
         and a reason naming the event when one's expression crosses zero. The
         plant's declared domain (``plant.domain``: ``(label, g)`` pairs meaning
         ``g(x) > 0``) is watched the same way, without being listed here.
+    method
+        The integration method: ``"auto"`` (default: the explicit Dormand-Prince
+        engines, except a full-order loop with mu below ``STIFF_MU`` = 1e-5, which runs
+        on ``"Radau"``), ``"RK45"`` (always explicit), or an implicit method for stiff
+        loops, ``"Radau"`` or ``"BDF"`` (SciPy's, over the compiled kernels with a
+        symbolic Jacobian; continuous control only; ``docs/robustness.md``).
     memory_budget
         Largest estimated size in bytes of the output arrays of one call (all runs
         of a batch together; default :data:`DEFAULT_MEMORY_BUDGET`, 2 GiB); a
@@ -163,6 +172,7 @@ class SimOptions:
     engine: str = "generic"
     events: tuple[StopEvent, ...] = ()
     memory_budget: float = DEFAULT_MEMORY_BUDGET
+    method: str = "auto"
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -247,6 +257,8 @@ class SimOptions:
             problems.append(
                 f"memory_budget must be > 0 bytes (math.inf: no limit); got {self.memory_budget!r}"
             )
+        if self.method not in METHODS:
+            problems.append(f"method must be one of {', '.join(METHODS)}; got {self.method!r}")
         if problems:
             raise SimulationOptionsError("invalid SimOptions: " + "; ".join(problems))
         setv(self, "events", events)
@@ -274,4 +286,6 @@ class SimOptions:
             del out["events"]
         if self.memory_budget == DEFAULT_MEMORY_BUDGET:
             del out["memory_budget"]
+        if self.method == "auto":
+            del out["method"]
         return out

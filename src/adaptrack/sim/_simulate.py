@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._assemble import RunOutput, trajectory
+from ._fullorder import mu_of
 from ._options import SimOptions, SimulationError
 from ._options import SimulationOptionsError as SimulationOptionsError  # where tests import it
 from ._setup import (
@@ -36,6 +37,7 @@ from ._setup import (
     setup_run,
     vector,
 )
+from ._stiff import integrate_stiff, stiff_method, stiff_trajectory
 from ._trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -210,20 +212,26 @@ def simulate(
     aux = np.zeros(4)
     pv = kernel_array(pv)
     dv = kernel_array(dv)
-    with np.errstate(all="ignore"):
-        status, t_stop, n_filled, nfev, nsteps = k.integrator(options.engine).integrate(
-            0.0,
-            setup.t_final,
-            X0,
-            pv,
-            dv,
-            setup.t_eval,
-            *_scalars(setup, options),
-            X_out,
-            U_out,
-            X_last,
-            aux,
+    stiff = stiff_method(options, mu_of(plant, X0))
+    if stiff is not None:
+        status, t_stop, n_filled, nfev, nsteps = integrate_stiff(
+            setup, design, options, stiff, X0, pv, dv, X_out, U_out, X_last, aux
         )
+    else:
+        with np.errstate(all="ignore"):
+            status, t_stop, n_filled, nfev, nsteps = k.integrator(options.engine).integrate(
+                0.0,
+                setup.t_final,
+                X0,
+                pv,
+                dv,
+                setup.t_eval,
+                *_scalars(setup, options),
+                X_out,
+                U_out,
+                X_last,
+                aux,
+            )
     run = RunOutput(
         label=label,
         X0=X0,
@@ -239,7 +247,8 @@ def simulate(
         nfev=nfev,
         nsteps=nsteps,
     )
-    return trajectory(setup, design, options, backend, run)
+    traj = trajectory(setup, design, options, backend, run)
+    return traj if stiff is None else stiff_trajectory(traj, stiff)
 
 
 @contextlib.contextmanager
@@ -435,6 +444,26 @@ def simulate_batch(
         raise SimulationError(f"labels has {len(labels)} entries for {N} runs")
     check_memory(setup, N, options)
     check_initial_states(setup, X0s)
+    if any(stiff_method(options, mu_of(plant, X0)) for X0 in X0s):
+        # the implicit path runs one run at a time (SciPy's solvers)
+        return [
+            simulate(
+                design,
+                plant,
+                reference=reference,
+                t_final=t_final,
+                t_eval=setup.t_eval,
+                x0=X0s[i, :n],
+                c0=X0s[i, n:],
+                p=Ps[i],
+                gains=Ds[i],
+                options=options,
+                label=labels[i] if labels is not None else f"run {i}",
+                backend=backend,
+                cache_dir=cache_dir,
+            )
+            for i in range(N)
+        ]
     nt = setup.t_eval.size
     # np.empty: the kernel writes every row a run reaches (only those are read), and
     # the pages are first touched by the worker threads, not here
