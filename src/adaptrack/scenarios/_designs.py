@@ -4,7 +4,9 @@ The methods, their options, which are required and how each is checked come from
 the synthesis registry (``adaptrack.synthesis.method``); nothing here lists methods.
 A table whose estimate option (``phat0`` of an adaptive method, ``phat`` of
 nonadaptive) is a list of vectors becomes one run per vector, labelled
-``"<label> phat0=<value>"``.
+``"<label> phat0=<value>"``. A table with ``mu`` (a number or a list) runs the design
+on the full-order plant (its fast subsystem, with that mu; thesis §7.3), one run per
+value, labelled ``"<label> mu=<value>"`` when there are several.
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ class DesignSpec:
     group: str
     method: str
     options: dict[str, Any] = field(default_factory=dict)
+    #: run on the full-order plant with this mu (None: on the design model)
+    mu: float | None = None
 
     @property
     def adaptive(self) -> bool:
@@ -50,12 +54,15 @@ class DesignSpec:
         return _SLUG.sub("_", self.label).strip("_") or "run"
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "label": self.label,
             "group": self.group,
             "method": self.method,
             "options": self.options,
         }
+        if self.mu is not None:
+            out["mu"] = self.mu
+        return out
 
 
 def _vector_or_list(f: Fields, key: str, q: int) -> list[list[float]] | None:
@@ -106,7 +113,7 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
         f.fail(f"unknown method {name!r} (allowed: {', '.join(methods())})", key="method")
         return []
     record = registered(name)
-    f.allow(("label", "method", *record.option_names))
+    f.allow(("label", "method", "mu", *record.option_names))
     n0 = len(f.problems)
     gain_keys = [o.name for o in record.options if o.kind == "gains"]
     given = [k for k in gain_keys if k in f.data]
@@ -147,6 +154,7 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
         q = plant.n_parameters if plant is not None else 0
         listed = _vector_or_list(f, estimate_key, q)
         vectors = None if listed is None else list(listed)
+    mus = _mus(f, plant)
     if len(f.problems) > n0 or vectors is None:
         return []
     out = []
@@ -157,8 +165,29 @@ def _parse_design(f: Fields, plant: Plant | None) -> list[DesignSpec]:
             o[str(estimate_key)] = vec
             if len(vectors) > 1:
                 run_label = f"{label} {estimate_key}={_fmt_vector(vec)}"
-        out.append(DesignSpec(label=run_label, group=label, method=name, options=o))
+        for mu in mus:
+            mu_label = f"{run_label} mu={mu:g}" if len(mus) > 1 else run_label
+            out.append(DesignSpec(label=mu_label, group=label, method=name, options=o, mu=mu))
     return out
+
+
+def _mus(f: Fields, plant: Plant | None) -> list[float | None]:
+    """``mu``: absent (the design model), or positive numbers (the full-order plant)."""
+    if "mu" not in f.data:
+        return [None]
+    if plant is not None and plant.fast is None:
+        f.fail(
+            f"plant {plant.name} has no fast subsystem; mu applies only to a full-order plant",
+            key="mu",
+        )
+        return [None]
+    values = f.numbers("mu")
+    if not isinstance(values, list) or not values:
+        return [None]
+    if any(not (v > 0 and v < float("inf")) for v in values):
+        f.fail(f"must be positive finite numbers; got {values!r}", key="mu")
+        return [None]
+    return list(values)
 
 
 def _gains(f: Fields, key: str) -> Any:

@@ -226,9 +226,14 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
     }
     reference, x0 = _references(scenario), np.asarray(sim.x0, dtype=float)
     c0 = _initial_state(scenario, spec, design, x0, reference)
+    # a design with mu runs on the full-order plant (its fast subsystem, thesis §7.3)
+    full: dict[str, Any] = {}
+    if spec.mu is not None:
+        full = {"plant": scenario.plant, "mu": spec.mu, "z0": sim.z0}
     try:
         traj = simulate(
             design,
+            **full,
             reference=reference,
             t_final=sim.t_final,
             t_eval=t_eval,

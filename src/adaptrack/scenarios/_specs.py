@@ -263,6 +263,8 @@ class SimulationSpec:
     x0: tuple[float, ...] = ()
     backend: str = "numba"
     engine: str | None = None
+    #: initial fast state of the full-order runs (designs with ``mu``); None: quasi-steady
+    z0: tuple[float, ...] | None = None
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of ``SimOptions`` (those that are set)."""
@@ -281,7 +283,10 @@ class SimulationSpec:
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+        out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+        if self.z0 is None:
+            del out["z0"]  # set only for full-order runs: earlier manifests stay the same
+        return out
 
 
 def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> SimulationSpec | None:
@@ -301,6 +306,7 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         "x0",
         "backend",
         "engine",
+        "z0",
     )
     f.allow(keys)
     n0 = len(problems)
@@ -347,6 +353,18 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         kw["x0"] = tuple(x0)
     elif plant is not None:
         kw["x0"] = tuple(plant.operating_point)  # the one default: the model's operating point
+    z0 = f.numbers("z0")
+    if z0 is not MISSING and z0 is not None:
+        fast = plant.fast if plant is not None else None
+        if plant is not None and fast is None:
+            f.fail(f"plant {plant.name} has no fast subsystem; z0 needs one", key="z0")
+        elif fast is not None and len(z0) != len(fast.states):
+            f.fail(
+                f"must have {len(fast.states)} entries (one per fast state: "
+                f"{', '.join(map(str, fast.states))}); got {len(z0)}",
+                key="z0",
+            )
+        kw["z0"] = tuple(z0)
     backend = f.string("backend")
     if backend is not MISSING:
         if backend not in ("numba", "numpy"):
