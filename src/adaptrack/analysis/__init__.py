@@ -20,6 +20,8 @@ from ._robustness import combined_robustness as combined_robustness
 from ._robustness import slow_fast_matrix as slow_fast_matrix
 from ._robustness_cases import ROBUSTNESS_CASES as ROBUSTNESS_CASES
 from ._robustness_cases import robustness_loop as robustness_loop
+from ._robustness_critical import CriticalMu as CriticalMu
+from ._robustness_critical import critical_mu as critical_mu
 from ._singular_perturbation import SingularPerturbationBound as SingularPerturbationBound
 from ._singular_perturbation import singular_perturbation_bound as singular_perturbation_bound
 from ._stability_radius import patel_toda_bound as patel_toda_bound
@@ -30,11 +32,13 @@ __all__ = [
     "ROBUSTNESS_CASES",
     "SLACK_FACTOR",
     "CombinedRobustness",
+    "CriticalMu",
     "LinearizedLoop",
     "LyapunovCheck",
     "Metrics",
     "SingularPerturbationBound",
     "combined_robustness",
+    "critical_mu",
     "derived_signal",
     "extra_metrics",
     "linearize_closed_loop",
