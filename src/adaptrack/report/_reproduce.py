@@ -159,7 +159,9 @@ def reproduce(
     quick
         Shortened runs (``Scenario.quick_version``), for smoke tests.
     scenarios
-        Names or files to run instead of every bundled scenario.
+        Names or files to run instead of every bundled scenario. The combined-robustness
+        section (sections 7.3-7.4: rho-mu planes, Theorem 7.3.1) is added when every
+        scenario runs or ``ex7_3_1`` is among these.
     progress
         ``progress(scenario, index, total, run)`` after each run.
     analysis_progress
@@ -200,6 +202,12 @@ def reproduce(
     toc = "".join(
         f'<li><a href="#{_e(r.scenario.name)}">{_e(r.scenario.title)}</a></li>' for r in results
     )
+    if scenarios is None or "ex7_3_1" in names:
+        from ._robustness_section import robustness_section
+
+        # sections 7.3-7.4 beyond the runs: rho-mu planes, Theorem 7.3.1 (docs/robustness.md)
+        sections.append(robustness_section(out, quick=quick))
+        toc += '<li><a href="#robustness">Combined stability robustness</a></li>'
     intro = (
         _stamp() + "<p>Every simulation example of the thesis <i>Adaptive Tracking in "
         "Feedback Linearizable Systems</i> that adaptrack ships, run and checked against "
