@@ -266,6 +266,8 @@ class SimulationSpec:
     engine: str | None = None
     noise: dict[str, Any] | None = None
     parameter_drift: dict[str, str] | None = None
+    #: initial fast state of the full-order runs (designs with ``mu``); None: quasi-steady
+    z0: tuple[float, ...] | None = None
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of ``SimOptions`` (those that are set)."""
@@ -295,6 +297,8 @@ class SimulationSpec:
         for key in ("noise", "parameter_drift"):
             if out[key] is None:
                 del out[key]
+        if self.z0 is None:
+            del out["z0"]  # set only for full-order runs: earlier manifests stay the same
         return out
 
 
@@ -317,6 +321,7 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         "engine",
         "noise",
         "parameter_drift",
+        "z0",
     )
     f.allow(keys)
     n0 = len(problems)
@@ -363,6 +368,18 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         kw["x0"] = tuple(x0)
     elif plant is not None:
         kw["x0"] = tuple(plant.operating_point)  # the one default: the model's operating point
+    z0 = f.numbers("z0")
+    if z0 is not MISSING and z0 is not None:
+        fast = plant.fast if plant is not None else None
+        if plant is not None and fast is None:
+            f.fail(f"plant {plant.name} has no fast subsystem; z0 needs one", key="z0")
+        elif fast is not None and len(z0) != len(fast.states):
+            f.fail(
+                f"must have {len(fast.states)} entries (one per fast state: "
+                f"{', '.join(map(str, fast.states))}); got {len(z0)}",
+                key="z0",
+            )
+        kw["z0"] = tuple(z0)
     backend = f.string("backend")
     if backend is not MISSING:
         if backend not in ("numba", "numpy"):

@@ -16,6 +16,9 @@ __all__ = ["SimOptions", "SimulationError", "SimulationOptionsError", "StopEvent
 
 _EPS = np.finfo(float).eps
 
+#: the values of ``SimOptions.method``: automatic, explicit, the implicit methods
+METHODS = ("auto", "RK45", "Radau", "BDF")
+
 #: default of ``SimOptions.memory_budget``: the output arrays of one call (2 GiB)
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3
 
@@ -132,6 +135,12 @@ class SimOptions:
         and a reason naming the event when one's expression crosses zero. The
         plant's declared domain (``plant.domain``: ``(label, g)`` pairs meaning
         ``g(x) > 0``) is watched the same way, without being listed here.
+    method
+        The integration method: ``"auto"`` (default: the explicit Dormand-Prince
+        engines, except a full-order loop with mu below ``STIFF_MU`` = 1e-5, which runs
+        on ``"Radau"``), ``"RK45"`` (always explicit), or an implicit method for stiff
+        loops, ``"Radau"`` or ``"BDF"`` (SciPy's, over the compiled kernels with a
+        symbolic Jacobian; continuous control only; ``docs/robustness.md``).
     memory_budget
         Largest estimated size in bytes of the output arrays of one call (all runs
         of a batch together; default :data:`DEFAULT_MEMORY_BUDGET`, 2 GiB); a
@@ -175,6 +184,7 @@ class SimOptions:
     memory_budget: float = DEFAULT_MEMORY_BUDGET
     noise: Any = None
     parameter_drift: Any = None
+    method: str = "auto"
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -263,6 +273,8 @@ class SimOptions:
 
         check_noise(self.noise, problems)
         drift = check_drift(self.parameter_drift, problems)
+        if self.method not in METHODS:
+            problems.append(f"method must be one of {', '.join(METHODS)}; got {self.method!r}")
         if problems:
             raise SimulationOptionsError("invalid SimOptions: " + "; ".join(problems))
         setv(self, "parameter_drift", drift)
@@ -298,4 +310,6 @@ class SimOptions:
             out["noise"] = self.noise.as_dict()
         if self.parameter_drift is not None:
             out["parameter_drift"] = {k: str(v) for k, v in self.parameter_drift}
+        if self.method == "auto":
+            del out["method"]
         return out

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._assemble import RunOutput, trajectory
+from ._fullorder import mu_of
 from ._options import SimOptions, SimulationError
 from ._options import SimulationOptionsError as SimulationOptionsError  # where tests import it
 from ._setup import (
@@ -36,6 +37,7 @@ from ._setup import (
     setup_run,
     vector,
 )
+from ._stiff import integrate_stiff, stiff_method, stiff_trajectory
 from ._trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -86,6 +88,8 @@ def simulate(
     label: str = "",
     backend: str = "numba",
     cache_dir: str | os.PathLike[str] | None = None,
+    z0: Sequence[float] | np.ndarray | None = None,
+    mu: float | None = None,
 ) -> Trajectory:
     """Simulate one closed-loop run of ``design`` on ``plant``.
 
@@ -133,6 +137,14 @@ def simulate(
     cache_dir
         Folder of the kernel cache (default ``$ADAPTRACK_CACHE_DIR`` or
         ``~/.cache/adaptrack/kernels``).
+    z0
+        Initial fast state of a full-order plant (``plant.fast``: a design built on
+        ``plant.reduce()`` run on the plant with its fast dynamics, ``docs/robustness.md``);
+        default the quasi-steady state ``theta(x0, u(0))`` (eta(0) = 0). Only for such a
+        plant.
+    mu
+        The small parameter of a full-order plant's fast subsystem for this run
+        (default ``plant.fast.mu``). Only for such a plant.
 
     Returns
     -------
@@ -168,6 +180,15 @@ def simulate(
     >>> run.status.name, round(float(run.x[-1, 0]), 4)  # exp(-1) = 0.36788
     ('OK', 0.3679)
     """
+    if plant is not None and plant.fast is not None:
+        from ._fullorder import run_full_order
+
+        kwargs = dict(reference=reference, t_final=t_final, t_eval=t_eval, x0=x0, phat0=phat0)
+        kwargs.update(c0=c0, p=p, gains=gains, options=options, label=label, backend=backend)
+        kwargs.update(cache_dir=cache_dir)
+        return run_full_order(simulate, design, plant, z0, mu, kwargs, batch=False)  # type: ignore[no-any-return]
+    if z0 is not None or mu is not None:
+        raise SimulationError("z0 and mu apply only to a plant with a fast subsystem")
     options = _checked_options(options)
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
@@ -191,20 +212,26 @@ def simulate(
     aux = np.zeros(4)
     pv = kernel_array(pv)
     dv = kernel_array(dv)
-    with np.errstate(all="ignore"):
-        status, t_stop, n_filled, nfev, nsteps = k.integrator(options.engine).integrate(
-            0.0,
-            setup.t_final,
-            X0,
-            pv,
-            dv,
-            setup.t_eval,
-            *_scalars(setup, options),
-            X_out,
-            U_out,
-            X_last,
-            aux,
+    stiff = stiff_method(options, mu_of(plant, X0))
+    if stiff is not None:
+        status, t_stop, n_filled, nfev, nsteps = integrate_stiff(
+            setup, design, options, stiff, X0, pv, dv, X_out, U_out, X_last, aux
         )
+    else:
+        with np.errstate(all="ignore"):
+            status, t_stop, n_filled, nfev, nsteps = k.integrator(options.engine).integrate(
+                0.0,
+                setup.t_final,
+                X0,
+                pv,
+                dv,
+                setup.t_eval,
+                *_scalars(setup, options),
+                X_out,
+                U_out,
+                X_last,
+                aux,
+            )
     run = RunOutput(
         label=label,
         X0=X0,
@@ -220,7 +247,8 @@ def simulate(
         nfev=nfev,
         nsteps=nsteps,
     )
-    return trajectory(setup, design, options, backend, run)
+    traj = trajectory(setup, design, options, backend, run)
+    return traj if stiff is None else stiff_trajectory(traj, stiff)
 
 
 @contextlib.contextmanager
@@ -282,6 +310,8 @@ def simulate_batch(
     labels: Sequence[str] | None = None,
     backend: str = "numba",
     cache_dir: str | os.PathLike[str] | None = None,
+    z0: Sequence[Any] | np.ndarray | None = None,
+    mu: Sequence[float] | np.ndarray | float | None = None,
     **legacy: Any,
 ) -> list[Trajectory]:
     """Simulate N runs of one closed loop in parallel (numba ``prange``), one Trajectory each.
@@ -308,6 +338,12 @@ def simulate_batch(
         (N, len(d)) design constants, or one (default ``design.gain_values``).
     labels
         One label per run (default ``"run <i>"``).
+    z0
+        (N, r) initial fast states of a full-order plant, or one (r,); default the
+        quasi-steady state of each run (as in :func:`simulate`).
+    mu
+        (N,) values of mu of a full-order plant, one per run, or one for all (default
+        ``plant.fast.mu``); one compilation serves every mu.
     **legacy
         The earlier spellings ``x0s``, ``phat0s``, ``c0s``, ``ps``, ``gainss`` of the
         keywords above, still accepted with a ``DeprecationWarning``.
@@ -359,6 +395,15 @@ def simulate_batch(
         per_run[name] = value
         spelled[name] = old
     x0, phat0, c0, p, gains = (per_run[k] for k in ("x0", "phat0", "c0", "p", "gains"))
+    if plant is not None and plant.fast is not None:
+        from ._fullorder import run_full_order
+
+        kwargs = dict(reference=reference, t_final=t_final, t_eval=t_eval, x0=x0, phat0=phat0)
+        kwargs.update(c0=c0, p=p, gains=gains, options=options, labels=labels, backend=backend)
+        kwargs.update(cache_dir=cache_dir)
+        return run_full_order(simulate_batch, design, plant, z0, mu, kwargs, batch=True)  # type: ignore[no-any-return]
+    if z0 is not None or mu is not None:
+        raise SimulationError("z0 and mu apply only to a plant with a fast subsystem")
     options = _checked_options(options)
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
@@ -399,6 +444,26 @@ def simulate_batch(
         raise SimulationError(f"labels has {len(labels)} entries for {N} runs")
     check_memory(setup, N, options)
     check_initial_states(setup, X0s)
+    if any(stiff_method(options, mu_of(plant, X0)) for X0 in X0s):
+        # the implicit path runs one run at a time (SciPy's solvers)
+        return [
+            simulate(
+                design,
+                plant,
+                reference=reference,
+                t_final=t_final,
+                t_eval=setup.t_eval,
+                x0=X0s[i, :n],
+                c0=X0s[i, n:],
+                p=Ps[i],
+                gains=Ds[i],
+                options=options,
+                label=labels[i] if labels is not None else f"run {i}",
+                backend=backend,
+                cache_dir=cache_dir,
+            )
+            for i in range(N)
+        ]
     nt = setup.t_eval.size
     # np.empty: the kernel writes every row a run reaches (only those are read), and
     # the pages are first touched by the worker threads, not here
