@@ -20,6 +20,7 @@ LAYERS = [
     "robots",
     "decentralized",
     "scenarios",
+    "sweep",
     "report",
     "cli",
 ]

@@ -7,6 +7,7 @@ Commands
 ``run SCENARIO``       run a scenario (bundled name or file) into ``--out/<name>/``
 ``compare SCENARIO``   run every design of a scenario, compare them in ``--out/<name>-compare/``
 ``reproduce``          run every bundled scenario: one HTML report, claims.json, plants.md
+``sweep SCENARIO``     run or resume a scenario's ``[sweep]`` into ``--out/<name>/`` (Parquet)
 
 Progress (one line per simulated run) goes to stderr, results to stdout; when
 stderr is a terminal a status line also shows the elapsed time of the run in
@@ -49,6 +50,7 @@ from .._errors import AdaptrackError, one_line
 from .._version import __version__
 from . import _decentralized, _robot
 from ._robustness import add_robustness_parser, robustness_command
+from ._sweep import add_sweep_parser, sweep_command
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
 _FORMATS = ("text", "markdown", "json", "latex")
@@ -99,6 +101,7 @@ def _parser() -> argparse.ArgumentParser:
     _robot.add_parser(sub)
     _decentralized.add_parser(sub)
     add_robustness_parser(sub)
+    add_sweep_parser(sub)
     return p
 
 
@@ -359,6 +362,7 @@ def _main(argv: Sequence[str] | None) -> int:
         "robot": _robot.run,
         "decentralized": _decentralized.run,
         "robustness": robustness_command,
+        "sweep": sweep_command,
     }
     handler = handlers[args.command]
     try:

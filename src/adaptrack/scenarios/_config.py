@@ -56,6 +56,7 @@ _TOP_KEYS = (
     "claim",
     "assumption",
     "sensitivity",
+    "sweep",
 )
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*")  # whole name: checked with fullmatch
 #: ``--quick`` runs stop at this time (or earlier when t_final is shorter) ...
@@ -88,6 +89,9 @@ class Scenario:
         The scenario file (None for text parsed without a file).
     quick
         True for the shortened version made by :meth:`quick_version`.
+    sweep
+        The ``[sweep]`` table as read (None when absent); ``adaptrack.sweep``
+        checks and runs it (``docs/sweeps.md``).
     """
 
     name: str
@@ -105,6 +109,8 @@ class Scenario:
     sensitivity: SensitivitySpec | None = None
     path: str | None = None
     quick: bool = False
+    #: the ``[sweep]`` table as read, checked by ``adaptrack.sweep`` (a later layer)
+    sweep: Any = field(default=None, compare=False, repr=False)
 
     @property
     def groups(self) -> tuple[str, ...]:
@@ -300,4 +306,5 @@ def parse_scenario(
         assumptions=tuple(a for a in assumptions if a is not None),
         sensitivity=sensitivity,
         path=None,
+        sweep=top.raw("sweep", None),
     )
