@@ -19,7 +19,9 @@ from typing import Any
 
 from .._sources import read_toml_source
 from .._version import __version__
-from ..scenarios import Scenario, ScenarioError, bundled_scenarios
+from ..scenarios import ClaimVerdict, Scenario, ScenarioError, bundled_scenarios
+from ._claims import evaluate_sweep_claim
+from ._linear import linearized_limits
 from ._plan import (
     Bracket,
     bisection_round_tasks,
@@ -39,13 +41,15 @@ __all__ = ["SweepResult", "load_job", "run_sweep"]
 
 @dataclass(frozen=True, kw_only=True)
 class SweepResult:
-    """What :func:`run_sweep` did: the folder, the summary, and how many runs it computed
-    (``computed``) or found finished from an earlier, interrupted call (``resumed``)."""
+    """What :func:`run_sweep` did: the folder, the summary (``summary.json``), the verdicts
+    on the ``[[sweep.claim]]`` claims, and how many runs it computed (``computed``) or
+    found finished from an earlier, interrupted call (``resumed``)."""
 
     folder: Path
     spec: SweepSpec
     scenario: Scenario
     summary: dict[str, Any]
+    verdicts: tuple[ClaimVerdict, ...]
     computed: int
     resumed: int
     seconds: float
@@ -237,12 +241,19 @@ def run_sweep(
         if client is not None and owned:
             client.close()
     summary = summarize(spec, scenario, folder, brackets)
+    if spec.linearized:
+        summary["linearized"] = [
+            rec for label in spec.linearized for rec in linearized_limits(runner(job, label), spec)
+        ]
+    verdicts = tuple(evaluate_sweep_claim(c, summary) for c in spec.claims)
+    summary["claims"] = [v.record(scenario.name) for v in verdicts]
     store.write_json("summary.json", summary)
     return SweepResult(
         folder=folder,
         spec=spec,
         scenario=scenario,
         summary=summary,
+        verdicts=verdicts,
         computed=counts["computed"],
         resumed=counts["resumed"],
         seconds=time.perf_counter() - t0,

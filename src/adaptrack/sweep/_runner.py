@@ -9,7 +9,9 @@ Targets (``docs/sweeps.md``): ``x0.<state>`` (initial plant state), ``phat0.<par
 (the initial estimate of an adaptive design; for a non-adaptive design its fixed
 estimate, the design constant ``<parameter>_hat``), ``p.<parameter>`` (a true
 parameter of the simulated plant), ``gains.<constant>`` (a design constant, such as
-``Gammainv_1_1`` = 1/Gamma), and ``Ts`` (the ZOH period of the whole task).
+``Gammainv_1_1`` = 1/Gamma), ``mu`` (the small parameter of a full-order plant's fast
+subsystem, the plant simulated under the design built on its reduced model) and ``Ts``
+(the ZOH period of the whole task).
 """
 
 from __future__ import annotations
@@ -134,6 +136,7 @@ class Runner:
         gains = np.tile(np.asarray(design.gain_values, dtype=float), (n, 1))
         assert self.c0 is not None
         c0 = np.tile(self.c0, (n, 1))
+        extra: dict[str, Any] = {}
         lo, _ = design.estimate_slice
         states = [str(s) for s in plant.states]
         params = [str(s) for s in plant.parameter_symbols]
@@ -151,6 +154,8 @@ class Runner:
                 c0[:, lo + params.index(name)] = col
             elif kind == "phat0":
                 gains[:, gain_names.index(f"{name}_hat")] = col
+            elif kind == "mu":
+                extra["mu"] = col
         opts: dict[str, Any] = {
             k: tuple(v) if isinstance(v, list) else v for k, v in sim.options().items()
         }
@@ -167,6 +172,7 @@ class Runner:
             "gains": gains,
             "options": SimOptions(**opts),
             "backend": sim.backend,
+            **extra,
         }
 
     def rows(self, task: Task) -> list[dict[str, Any]]:

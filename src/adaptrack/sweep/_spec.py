@@ -67,8 +67,8 @@ MAX_ROUNDS = 60
 
 @dataclass(frozen=True, kw_only=True)
 class Axis:
-    """One grid axis: a target (``"x0.x1"``, ``"phat0.p"``, ``"p.mu"``, ``"gains.k_1"``,
-    ``"Ts"``) and its values."""
+    """One grid axis: a target (``"x0.x1"``, ``"phat0.p"``, ``"p.p"``, ``"gains.k_1"``,
+    ``"mu"``, ``"Ts"``) and its values."""
 
     target: str
     values: tuple[float, ...]
@@ -155,6 +155,8 @@ class SweepSpec:
     plant: str | None = None
     quick: bool = False
     quick_settings: dict[str, Any] | None = None
+    linearized: tuple[str, ...] = ()
+    claims: tuple[Any, ...] = ()
 
     @property
     def criterion(self) -> Criterion:
@@ -225,6 +227,15 @@ def _target(f: Fields, key: str, scenario: Scenario, design_labels: tuple[str, .
         return None
     if text == "Ts":
         return text
+    if text == "mu":
+        if scenario.plant.fast is None:
+            f.fail(
+                f"target 'mu' needs a plant with a fast subsystem ([fast]); plant "
+                f"{scenario.plant.name} has none",
+                key=key,
+            )
+            return None
+        return text
     kind, _, name = text.partition(".")
     plant = scenario.plant
     known = {
@@ -235,7 +246,7 @@ def _target(f: Fields, key: str, scenario: Scenario, design_labels: tuple[str, .
     if kind not in TARGET_KINDS or not name:
         f.fail(
             f"unknown target {text!r}: give x0.<state>, phat0.<parameter>, p.<parameter>, "
-            "gains.<design constant> or Ts",
+            "gains.<design constant>, mu or Ts",
             key=key,
         )
         return None
@@ -350,6 +361,8 @@ def parse_sweep(scenario: Scenario) -> SweepSpec:
             "runs_per_task",
             "plant",
             "quick",
+            "linearized",
+            "claim",
         )
     )
     kind = f.string("kind", required=True)
@@ -475,6 +488,15 @@ def parse_sweep(scenario: Scenario) -> SweepSpec:
         tq = quick.number("t_final", None, positive=True)
         if tq is not None:
             quick_settings["t_final"] = tq
+    linearized = f.raw("linearized", [])
+    if not isinstance(linearized, list) or any(d not in designs for d in linearized):
+        f.fail(f"must be a list of swept designs; got {linearized!r}", key="linearized")
+        linearized = []
+    elif linearized and kind != "bisection":
+        f.fail("the linearized limit belongs to a bisection sweep", key="linearized")
+    from ._claims import parse_sweep_claims
+
+    claims = parse_sweep_claims(f.tables("claim"), tuple(designs), tuple(c.kind for c in criteria))
     size = (math.prod(len(a.values) for a in axes) if axes else 1) * max(len(designs), 1)
     if kind == "monte_carlo" and isinstance(n, int):
         size = n * max(len(designs), 1)
@@ -496,4 +518,6 @@ def parse_sweep(scenario: Scenario) -> SweepSpec:
         runs_per_task=runs_per_task,
         plant=plant,
         quick_settings=quick_settings,
+        linearized=tuple(linearized),
+        claims=tuple(claims),
     )
