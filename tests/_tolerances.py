@@ -71,6 +71,13 @@ Codegen and simulation
   the accumulated difference of two runs that take the same steps.
 - ``BATCH_ATOL``: a batch runs the very same compiled ``integrate`` per run; no
   fastmath, so results are bitwise equal; 1e-12 is the brief's bound.
+- ``LINEARIZED_LIMIT_RTOL``: the critical mu of a non-adaptive loop found by bisection
+  on simulations judged "not regulated" (max |y| over the last 20 % of a 20 s run above
+  0.01) against the mu at which its linearization loses stability. Near the limit the
+  linear mode grows or decays at a rate close to 0, so the threshold on a finite run
+  moves the simulated limit a little below the linear one; on Example 7.3.1 the two
+  agree to about 3 %, and 10 % (five times the 2 % bisection resolution) separates that
+  from a wrong loop, whose limits differ by far more.
 
 Synthesis
 
@@ -125,6 +132,7 @@ SCIPY_KINK_RTOL = 1e-8
 SCIPY_NFEV_SLACK = 12
 BACKEND_RTOL = 1e-9
 BATCH_ATOL = 1e-12
+LINEARIZED_LIMIT_RTOL = 0.1
 CHAIN_RTOL = 1e-9
 LYAPUNOV_RTOL = 1e-9
 PIN_ATOL = 1e-9

@@ -4,8 +4,9 @@ The kinds (``docs/sweeps.md``), over the points of the sweep's first axis Y that
 ``over = [lo, hi]``, for one ``criterion``; a critical value that passes even at the
 bracket's upper end counts as +inf, one that fails already at its lower end as 0:
 
-``critical_decreases``  ``design``'s (each of a list's) critical value does not rise from one point to the
-                        next by more than the bisection's resolution (2 ``rel_tol``),
+``critical_decreases``  ``design``'s critical value (each one's, for a list) does not
+                        rise from one point to the next by more than the bisection's
+                        resolution (2 ``rel_tol``),
                         and at the last point it is below that at the first by more than it
 ``critical_ratio``      at every point, ``a``'s critical value is at least ``factor``
                         times ``b``'s (and positive)
