@@ -65,9 +65,13 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
         axes = summary["axes"]
         for rec in summary["critical"]:
             where = ", ".join(f"{a} = {rec[a]:.4g}" for a in axes) or "-"
+            value = {
+                "passes_at_upper": f"> {_fmt(rec['largest_passing'])}",
+                "fails_at_lower": f"< {_fmt(rec['smallest_failing'])}",
+            }.get(rec["state"], _fmt(rec["critical"]))
             lines.append(
                 f"{rec['design']} [{rec['criterion']}] {where}: critical {summary['target']} "
-                f"{_fmt(rec['critical'])} ({rec['state']})"
+                f"{value} ({rec['state']})"
             )
         return lines
     for design, rec in summary["designs"].items():

@@ -190,9 +190,15 @@ def reproduce(
 
         result = run_scenario(scenario, out_dir=out, progress=report)
         assert result.out_dir is not None  # run_scenario was given out_dir
+        sweep = ""
+        if scenario.sweep is not None:  # its sweep too, with the claims it decides
+            from ._sweep_report import run_sweep_section
+
+            result, sweep = run_sweep_section(name, result, quick=quick)
+        assert result.out_dir is not None
         _, pngs = _write_run(result, result.out_dir)
         results.append(result)
-        sections.append(scenario_section(result, pngs))
+        sections.append(scenario_section(result, pngs) + sweep)
     records = [rec for r in results for rec in r.claim_records()]
     from ..scenarios._output import dump_json
 

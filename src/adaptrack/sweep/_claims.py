@@ -12,6 +12,10 @@ bracket's upper end counts as +inf, one that fails already at its lower end as 0
                         times ``b``'s (and positive)
 ``critical_limit``      ``design`` fails at the lower end at every point from some Y_c
                         on, and ``|Y_c - value| <= tolerance``
+``critical_exists``     every point of each of the ``design`` list has a finite critical
+                        value inside the bracket (it passes at the lower end, fails at the
+                        upper), and where the sweep has continuous runs (a bisection over
+                        ``Ts``), each of them passes
 ``success_rate``        (grid and Monte Carlo) ``design``'s success rate under
                         ``criterion`` is at least ``at_least``
 """
@@ -34,6 +38,7 @@ CLAIM_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "critical_ratio": (("a", "b", "criterion", "factor"), ("over",)),
     "critical_limit": (("design", "criterion", "value", "tolerance"), ()),
     "success_rate": (("design", "criterion", "at_least"), ()),
+    "critical_exists": (("design", "criterion"), ()),
 }
 
 
@@ -65,6 +70,8 @@ def parse_sweep_claims(
         for key in ("design", "a", "b"):
             named = c.data.get(key, [])
             named = named if isinstance(named, list) and key == "design" else [named]
+            if kind in ("critical_limit", "success_rate") and len(named) != 1:
+                c.fail("must name one design", key=key)
             if key in c.data and (not named or any(d not in designs for d in named)):
                 c.fail(f"not a swept design (known: {', '.join(designs)})", key=key)
         if "criterion" in c.data and c.data["criterion"] not in criteria:
@@ -129,12 +136,32 @@ def evaluate_sweep_claim(claim: ClaimSpec, summary: dict[str, Any]) -> ClaimVerd
         if rate is None:
             return ClaimVerdict(claim=claim, verdict=Verdict.NOT_CHECKED, summary="no runs")
         ok = rate >= float(raw["at_least"])
+        statuses = summary["designs"][raw["design"]]["status"]
         return ClaimVerdict(
             claim=claim,
             verdict=Verdict.HOLDS if ok else Verdict.DOES_NOT_HOLD,
             summary=f"success rate of {raw['design']} [{crit}] {100 * rate:.1f} % "
-            f"({'>=' if ok else '<'} {100 * float(raw['at_least']):.1f} %)",
-            values={"success_rate": rate},
+            f"({'>=' if ok else '<'} {100 * float(raw['at_least']):.1f} %); stops: "
+            + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())),
+            values={"success_rate": rate, "status": statuses},
+        )
+    if kind == "critical_exists":
+        names = raw["design"] if isinstance(raw["design"], list) else [raw["design"]]
+        recs = [r for r in summary["critical"] if r["design"] in names and r["criterion"] == crit]
+        bad = [r for r in recs if r["state"] != "converged" or r.get("continuous_failed")]
+        y = summary["axes"][0] if summary.get("axes") else None
+        text = f"{len(recs) - len(bad)} of {len(recs)} (design, point) with a critical value"
+        for r in bad[:3]:
+            where = f" at {y} = {r[y]:g}" if y else ""
+            cont = " (its continuous run fails)" if r.get("continuous_failed") else ""
+            text += f"; {r['design']}{where}: {r['state']}{cont}"
+        return ClaimVerdict(
+            claim=claim,
+            verdict=Verdict.DOES_NOT_HOLD if bad or not recs else Verdict.HOLDS,
+            summary=text,
+            values={
+                "critical": [[r["design"], r.get(y) if y else None, r["critical"]] for r in recs]
+            },
         )
     tol = 2 * float(summary["rel_tol"])
     if kind == "critical_decreases" and isinstance(raw["design"], list):

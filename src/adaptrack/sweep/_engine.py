@@ -23,6 +23,7 @@ from ..scenarios import ClaimVerdict, Scenario, ScenarioError, bundled_scenarios
 from ._claims import evaluate_sweep_claim
 from ._linear import linearized_limits
 from ._plan import (
+    CONTINUOUS_ROUND,
     Bracket,
     bisection_round_tasks,
     bisection_rounds_estimate,
@@ -30,6 +31,7 @@ from ._plan import (
     grid_tasks,
     monte_carlo_samples,
     random_tasks,
+    tasks_of,
 )
 from ._runner import Job, Task, run_task, runner
 from ._spec import MAX_ROUNDS, SweepSpec
@@ -298,6 +300,32 @@ def _grid(spec, content_hash, store, done, execute, counts, name, progress) -> N
         bar.close()
 
 
+def _continuous(spec, content_hash, store, done, execute, counts, brackets, points, bar) -> None:
+    """The continuous run (Ts = 0) of every design at every point, beside a Ts bisection:
+    ``round`` -2, ``run`` = -1 - point."""
+    tasks = [
+        t
+        for d in spec.designs
+        for t in tasks_of(
+            spec,
+            content_hash,
+            d,
+            [(-1 - i, i, {**pt, "Ts": 0.0}) for i, pt in enumerate(points)],
+            CONTINUOUS_ROUND,
+        )
+    ]
+    rows = store.read(t.key for t in tasks if t.key in done)
+    counts["resumed"] += len(rows)
+    for task, new in execute(t for t in tasks if t.key not in done):
+        store.write(task.key, [{**r, "criterion": None} for r in new])
+        counts["computed"] += task.size
+        rows += new
+    bar.add(len(rows))
+    by_point = {(r["design"], r["point"]): r for r in rows}
+    for b in brackets:
+        b.continuous = by_point[(b.design, b.point)]
+
+
 def _bisect(spec, content_hash, store, done, execute, counts, name, progress) -> list[Bracket]:
     assert spec.bisection is not None
     points = list(grid_points(spec)) if spec.axes else [{}]
@@ -316,6 +344,8 @@ def _bisect(spec, content_hash, store, done, execute, counts, name, progress) ->
     ]
     bar = _Bar(len(brackets) * (1 + bisection_rounds_estimate(spec)), name, progress)
     try:
+        if spec.bisection.target == "Ts":
+            _continuous(spec, content_hash, store, done, execute, counts, brackets, points, bar)
         for round_ in range(MAX_ROUNDS):
             tasks, owner = bisection_round_tasks(spec, content_hash, brackets, round_)
             if not tasks:

@@ -20,7 +20,17 @@ import numpy as np
 from ._runner import Task, failed
 from ._spec import Criterion, SweepSpec
 
-__all__ = ["Bracket", "grid_tasks", "monte_carlo_samples", "random_tasks", "tasks_of"]
+#: the ``round`` of the continuous runs (Ts = 0) beside a bisection over Ts
+CONTINUOUS_ROUND = -2
+
+__all__ = [
+    "CONTINUOUS_ROUND",
+    "Bracket",
+    "grid_tasks",
+    "monte_carlo_samples",
+    "random_tasks",
+    "tasks_of",
+]
 
 
 def _key(content_hash: str, design: str, round_: int, runs: Sequence[int], coords: Any) -> str:
@@ -114,6 +124,8 @@ class Bracket:
     lo: float
     hi: float
     state: str = "start"  # start, bracketing, converged, fails_at_lower, passes_at_upper
+    #: the continuous run (Ts = 0) of a bisection over Ts, beside the bracket
+    continuous: dict[str, Any] | None = None
 
     @property
     def active(self) -> bool:
@@ -132,10 +144,10 @@ class Bracket:
         verdict = {x: failed(self.criterion, row) for x, row in results}
         if self.state == "start":
             if verdict[self.lo]:
-                self.state = "fails_at_lower"
+                self.state, self.hi = "fails_at_lower", self.lo
                 return
             if not verdict[self.hi]:
-                self.state = "passes_at_upper"
+                self.state, self.lo = "passes_at_upper", self.hi
                 return
             self.state = "bracketing"
         else:
@@ -164,6 +176,15 @@ class Bracket:
             "largest_passing": self.lo if self.state in ("converged", "passes_at_upper") else None,
             "smallest_failing": self.hi if self.state in ("converged", "fails_at_lower") else None,
             "critical": critical,
+            **(
+                {}
+                if self.continuous is None
+                else {
+                    "continuous_status": self.continuous["status"],
+                    "continuous_failed": failed(self.criterion, self.continuous),
+                    "continuous_max_abs_e1_tail": self.continuous["max_abs_e1_tail"],
+                }
+            ),
         }
 
 

@@ -213,9 +213,12 @@ class SweepSpec:
         }
 
     def content_hash(self, scenario: Scenario) -> str:
-        """A hash of everything the rows depend on: this spec and the resolved scenario."""
+        """A hash of everything the rows depend on: this spec and the scenario's plant,
+        reference, simulation settings and designs (not its text, claims or choices)."""
+        resolved = scenario.to_dict()
+        rows_from = {k: resolved[k] for k in ("plant", "reference", "simulation", "designs")}
         text = json.dumps(
-            {"sweep": self.to_dict(), "scenario": scenario.to_dict()}, sort_keys=True, default=str
+            {"sweep": self.to_dict(), "scenario": rows_from}, sort_keys=True, default=str
         )
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
