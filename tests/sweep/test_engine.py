@@ -125,3 +125,13 @@ def test_folder_of_another_sweep_is_refused(tmp_path: Path):
     run_sweep(write(tmp_path, "mc", MONTE_CARLO, n=5), tmp_path / "out")
     with pytest.raises(SweepError, match="holds another sweep"):
         run_sweep(write(tmp_path, "mc", MONTE_CARLO, n=6), tmp_path / "out")
+
+
+def test_row_peaks_are_the_extra_metrics():
+    from adaptrack.analysis import extra_metrics
+    from adaptrack.sweep._runner import peaks
+
+    traj = _single("adaptive", 2.0, 0.05, 5.0)
+    extra = extra_metrics(traj, metrics(traj, tail_fraction=0.2), tail_fraction=0.2)
+    got = peaks(traj)
+    assert got == {k: extra[k] for k in got}

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..scenarios import Scenario, ScenarioError, parse_scenario
+from ..scenarios import TAIL_FRACTION, Scenario, ScenarioError, parse_scenario
 from ._spec import ROW_METRICS, UNBOUNDED, Criterion, SweepSpec, parse_sweep
 
 __all__ = ["Job", "Runner", "Task", "run_task"]
@@ -184,11 +184,10 @@ class Runner:
 
     def row(self, task: Task, i: int, traj: Any) -> dict[str, Any]:
         """One row: coordinates, status, stop reason, metrics, Lyapunov check, verdicts."""
-        from ..analysis import extra_metrics, lyapunov_check, metrics
+        from ..analysis import lyapunov_check, metrics
 
-        m = metrics(traj, tail_fraction=0.2)
-        extra = extra_metrics(traj, m, tail_fraction=0.2)
-        values = {**m.to_dict(), **extra}
+        m = metrics(traj, tail_fraction=TAIL_FRACTION)
+        values = {**m.to_dict(), **peaks(traj)}
         row: dict[str, Any] = {
             "design": task.design,
             "run": task.run[i],
@@ -210,6 +209,26 @@ class Runner:
         for c in self.spec.criteria:
             row[f"failed_{c.kind}"] = failed(c, row)
         return row
+
+
+def peaks(traj: Any) -> dict[str, float | None]:
+    """``max_abs_x``, ``max_abs_x_tail``, ``max_abs_u``, ``max_abs_phat`` as
+    :func:`adaptrack.analysis.extra_metrics` defines them (without its other metrics,
+    which a row does not keep: they cost as much as the run)."""
+    from ..analysis._extra import _tail
+
+    t = np.asarray(traj.t, dtype=float)
+    measured = t.size >= 2 and t[-1] > t[0]
+    out: dict[str, float | None] = {}
+    for name in ("x", "u", "phat"):
+        arr = np.asarray(getattr(traj, name), dtype=float)
+        out[f"max_abs_{name}"] = float(np.max(np.abs(arr))) if arr.size and measured else None
+    x = np.asarray(traj.x, dtype=float)
+    out["max_abs_x_tail"] = None
+    if measured and x.size:
+        peak = np.max(np.abs(x.reshape(t.size, -1)), axis=1)
+        out["max_abs_x_tail"] = float(np.max(peak[_tail(t, TAIL_FRACTION)]))
+    return out
 
 
 def failed(criterion: Criterion, row: Mapping[str, Any]) -> bool:
