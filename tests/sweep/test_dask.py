@@ -33,7 +33,9 @@ def test_cluster_rows_equal_local_rows(tmp_path: Path, cluster):
 
 
 def test_cluster_bisection_equals_local(tmp_path: Path, cluster):
-    path = write(tmp_path, "bis", BISECTION.replace("0.01\n", "0.05\n"), t_final=20.0)
+    path = write(
+        tmp_path, "bis", BISECTION.replace("rel_tol = 0.01", "rel_tol = 0.05"), t_final=20.0
+    )
     local = run_sweep(path, tmp_path / "local")
     remote = run_sweep(path, tmp_path / "dask", scheduler=cluster.scheduler_address)
     assert remote.summary["critical"] == local.summary["critical"]
