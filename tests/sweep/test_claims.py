@@ -123,3 +123,18 @@ def test_claims_name_swept_designs_and_criteria():
         _claim("{ kind = 'critical_decreases', design = 'nonadaptive', criterion = 'unbounded' }")
     with pytest.raises(ScenarioError, match="unknown kind 'critical'"):
         _claim("{ kind = 'critical', design = 'nonadaptive', criterion = 'not_regulated' }")
+
+
+def test_critical_ratio_beyond_the_bracket_is_undecided():
+    claim = _claim(
+        "{ kind = 'critical_ratio', a = 'adaptive', b = 'nonadaptive', "
+        "criterion = 'not_regulated', factor = 1.02 }",
+        designs=("adaptive", "nonadaptive"),
+    )
+    both_pass = {
+        "adaptive": [(1, "passes_at_upper", None), (2, "passes_at_upper", None)],
+        "nonadaptive": [(1, "passes_at_upper", None), (2, "converged", 0.2)],
+    }
+    assert evaluate_sweep_claim(claim, _summary(both_pass)).verdict == Verdict.NOT_CHECKED
+    both_pass["adaptive"][1] = (2, "converged", 0.1)  # 0.1 < 1.02 x 0.2 decides it
+    assert evaluate_sweep_claim(claim, _summary(both_pass)).verdict == Verdict.DOES_NOT_HOLD

@@ -9,7 +9,9 @@ bracket's upper end counts as +inf, one that fails already at its lower end as 0
                         resolution (2 ``rel_tol``),
                         and at the last point it is below that at the first by more than it
 ``critical_ratio``      at every point, ``a``'s critical value is at least ``factor``
-                        times ``b``'s (and positive)
+                        times ``b``'s (and positive); a point where both lie beyond the
+                        same end of the bracket is undecided, and makes the verdict
+                        "not checked" unless another point fails
 ``critical_limit``      ``design`` fails at the lower end at every point from some Y_c
                         on, and ``|Y_c - value| <= tolerance``
 ``critical_exists``     every point of each of the ``design`` list has a finite critical
@@ -215,18 +217,28 @@ def evaluate_sweep_claim(claim: ClaimSpec, summary: dict[str, Any]) -> ClaimVerd
         if not a or len(a) != len(b):
             return ClaimVerdict(claim=claim, verdict=Verdict.NOT_CHECKED, summary="no points")
         factor = float(raw["factor"])
-        bad = [(y, va, vb) for (y, va), (_, vb) in zip(a, b, strict=True)
-               if not (va > 0 and va >= factor * vb)]  # fmt: skip
+        pairs = [(y, va, vb) for (y, va), (_, vb) in zip(a, b, strict=True)]
+        # both beyond the same end of the bracket: the sweep cannot compare them there
+        open_ = [(y, va, vb) for y, va, vb in pairs if va == vb and va in (0.0, math.inf)]
+        bad = [p for p in pairs if p not in open_ and not (p[1] > 0 and p[1] >= factor * p[2])]
         text = (
             f"{raw['a']} / {raw['b']} [{crit}] at {len(a)} point(s) in "
-            f"[{a[0][0]:g}, {a[-1][0]:g}]: {len(a) - len(bad)} with a ratio >= {factor:g}"
+            f"[{a[0][0]:g}, {a[-1][0]:g}]: {len(a) - len(bad) - len(open_)} with a ratio "
+            f">= {factor:g}"
         )
         if bad:
             y, va, vb = bad[0]
             text += f"; first not: {y:g} ({_fmt(va)} against {_fmt(vb)})"
+        if open_:
+            text += (
+                f"; {len(open_)} undecided (both beyond the same end of the bracket, at "
+                + ", ".join(f"{y:g}" for y, _, _ in open_)
+                + ")"
+            )
+        verdict = Verdict.DOES_NOT_HOLD if bad else Verdict.NOT_CHECKED if open_ else Verdict.HOLDS
         return ClaimVerdict(
             claim=claim,
-            verdict=Verdict.DOES_NOT_HOLD if bad else Verdict.HOLDS,
+            verdict=verdict,
             summary=text,
             values={"a": [[y, v] for y, v in a], "b": [[y, v] for y, v in b]},
         )
