@@ -43,10 +43,21 @@ def _leaves(value: Any, prefix: str = "") -> dict[str, Any]:
 
 @functools.cache
 def scenario_result(name: str) -> Any:
-    """``run_scenario`` of a bundled scenario, once per test session (tests share it)."""
+    """``run_scenario`` of a bundled scenario, once per test session (tests share it), with
+    the claims its ``[sweep]`` decides (as ``adaptrack reproduce`` adds them)."""
+    import dataclasses
+    import tempfile
+
     from adaptrack.scenarios import load_scenario, run_scenario
 
-    return run_scenario(load_scenario(name))
+    result = run_scenario(load_scenario(name))
+    if result.scenario.sweep is not None:
+        from adaptrack.sweep import run_sweep
+
+        with tempfile.TemporaryDirectory() as tmp:
+            sweep = run_sweep(name, tmp, progress=False)
+        result = dataclasses.replace(result, claims=result.claims + sweep.verdicts)
+    return result
 
 
 def collect(names: list[str] | None = None) -> dict[str, Any]:

@@ -243,8 +243,9 @@ def run_sweep_section(source: str, result: Any, *, quick: bool = False) -> tuple
     Returns
     -------
     tuple
-        The result with the sweep's claim verdicts appended, and the sweep's HTML
-        (the sweep is written to ``<run folder>/sweep/``, its figure to ``figures/sweep``).
+        The result with the sweep's claim verdicts appended (also in the run folder's
+        ``claims.json``), and the sweep's HTML (the sweep is written to
+        ``<run folder>/sweep/``, its figure to ``figures/sweep``).
     """
     import dataclasses
 
@@ -255,4 +256,7 @@ def run_sweep_section(source: str, result: Any, *, quick: bool = False) -> tuple
     sweep = run_sweep(source, result.out_dir / "sweep", quick=quick)
     png = save_figure(sweep_figure(sweep), result.out_dir / "figures", "sweep")
     result = dataclasses.replace(result, claims=result.claims + sweep.verdicts)
+    from ..scenarios._output import dump_json
+
+    dump_json(result.out_dir / "claims.json", result.claim_records())  # the run's own records
     return result, sweep_section(sweep, png)

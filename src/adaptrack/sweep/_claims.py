@@ -111,6 +111,13 @@ def _series(summary: dict[str, Any], design: str, criterion: str, over: Any) -> 
     return sorted(out)
 
 
+def _evidence(v: float) -> float | str:
+    """A critical value for the evidence of claims.json (JSON has no infinity)."""
+    if v == math.inf:
+        return "passes at the upper end"
+    return "fails at the lower end" if v == 0.0 else v
+
+
 def _fmt(v: float) -> str:
     return "inf (passes at the upper end)" if v == math.inf else f"{v:.4g}"
 
@@ -210,7 +217,7 @@ def evaluate_sweep_claim(claim: ClaimSpec, summary: dict[str, Any]) -> ClaimVerd
             claim=claim,
             verdict=Verdict.HOLDS if ok else Verdict.DOES_NOT_HOLD,
             summary=text,
-            values={"points": [[y, v] for y, v in s], "rises": len(rises)},
+            values={"points": [[y, _evidence(v)] for y, v in s], "rises": len(rises)},
         )
     if kind == "critical_ratio":
         a, b = _series(summary, raw["a"], crit, over), _series(summary, raw["b"], crit, over)
@@ -240,7 +247,10 @@ def evaluate_sweep_claim(claim: ClaimSpec, summary: dict[str, Any]) -> ClaimVerd
             claim=claim,
             verdict=verdict,
             summary=text,
-            values={"a": [[y, v] for y, v in a], "b": [[y, v] for y, v in b]},
+            values={
+                "a": [[y, _evidence(v)] for y, v in a],
+                "b": [[y, _evidence(v)] for y, v in b],
+            },
         )
     s = _series(summary, raw["design"], crit, None)
     limit = None
