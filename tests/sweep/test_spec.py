@@ -9,7 +9,7 @@ import pytest
 from adaptrack.cli import main
 from adaptrack.scenarios import ScenarioError, parse_scenario
 from adaptrack.sweep import parse_sweep
-from sweep._scenarios import GRID, HEAD, MONTE_CARLO
+from sweep._scenarios import BISECTION, GRID, HEAD, MONTE_CARLO
 
 
 def _spec(sweep: str):
@@ -81,3 +81,13 @@ def test_cli_bad_sweep_is_exit_2_one_line(tmp_path: Path, capsys):
 def test_a_scenario_without_sweep_is_refused(tmp_path: Path, capsys):
     assert main(["sweep", "ex3_8_1", "--out", str(tmp_path)]) == 2
     assert "has no [sweep] table" in capsys.readouterr().err
+
+
+def test_linearized_limit_only_for_non_adaptive_designs():
+    sweep = (
+        BISECTION.format()
+        .replace('designs = ["nonadaptive"]', 'designs = ["adaptive", "nonadaptive"]')
+        .replace('linearized = ["nonadaptive"]', 'linearized = ["adaptive"]')
+    )
+    with pytest.raises(ScenarioError, match="for non-adaptive designs only"):
+        _spec(sweep)

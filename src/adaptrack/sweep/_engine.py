@@ -291,7 +291,6 @@ def _grid(spec, content_hash, store, done, execute, counts, name, progress) -> N
 
     try:
         todo = _skip(store, done, tasks(), counts)
-        bar.add(0)
         for task, rows in execute(todo):
             store.write(task.key, [{**r, "criterion": None} for r in rows])
             counts["computed"] += task.size

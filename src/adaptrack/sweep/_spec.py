@@ -224,7 +224,7 @@ class SweepSpec:
 
 
 # ------------------------------------------------------------------ parsing
-def _target(f: Fields, key: str, scenario: Scenario, design_labels: tuple[str, ...]) -> Any:
+def _target(f: Fields, key: str, scenario: Scenario) -> Any:
     text = f.string(key, required=True)
     if not isinstance(text, str):
         return None
@@ -391,14 +391,14 @@ def parse_sweep(scenario: Scenario) -> SweepSpec:
     criteria = _criteria(f)
     axes = []
     for a in f.tables("axis"):
-        target = _target(a, "target", scenario, tuple(designs))
+        target = _target(a, "target", scenario)
         values = _values(a)
         if target is not None and values is not None:
             axes.append(Axis(target=target, values=values))
     targets = [a.target for a in axes]
     random = []
     for r in f.tables("random"):
-        target = _target(r, "target", scenario, tuple(designs))
+        target = _target(r, "target", scenario)
         dist = r.string("distribution", required=True)
         if dist is MISSING:
             continue
@@ -433,7 +433,7 @@ def parse_sweep(scenario: Scenario) -> SweepSpec:
     b = f.table("bisection")
     if b is not None:
         b.allow(("target", "lower", "upper", "rel_tol", "scale"))
-        target = _target(b, "target", scenario, tuple(designs))
+        target = _target(b, "target", scenario)
         lower = b.number("lower", required=True, nonnegative=True)
         upper = b.number("upper", required=True, positive=True)
         rel_tol = b.number("rel_tol", 0.01, positive=True)
@@ -497,6 +497,10 @@ def parse_sweep(scenario: Scenario) -> SweepSpec:
         linearized = []
     elif linearized and kind != "bisection":
         f.fail("the linearized limit belongs to a bisection sweep", key="linearized")
+    elif linearized and scenario.plant.fast is None:
+        f.fail("the linearized limit needs a plant with a fast subsystem", key="linearized")
+    elif any(d.adaptive for d in scenario.designs if d.group in linearized):
+        f.fail("the linearized limit is for non-adaptive designs only", key="linearized")
     from ._claims import parse_sweep_claims
 
     claims = parse_sweep_claims(f.tables("claim"), tuple(designs), tuple(c.kind for c in criteria))
