@@ -59,6 +59,7 @@ _TOP_KEYS = (
     "sensitivity",
     "thesis_figures",
     "stop",
+    "sweep",
 )
 #: The figures a run report draws, which ``[thesis_figures]`` may match to the source's.
 FIGURE_NAMES = ("tracking", "e1", "e2", "u", "x", "beta_hat", "phat", "V", "sensitivity")
@@ -98,6 +99,9 @@ class Scenario:
         The scenario file (None for text parsed without a file).
     quick
         True for the shortened version made by :meth:`quick_version`.
+    sweep
+        The ``[sweep]`` table as read (None when absent); ``adaptrack.sweep``
+        checks and runs it (``docs/sweeps.md``).
     """
 
     name: str
@@ -121,6 +125,8 @@ class Scenario:
     def events(self) -> tuple[Any, ...]:
         """The ``[[stop]]`` tables as ``adaptrack.sim.StopEvent`` objects."""
         return tuple(s.event(self.plant) for s in self.stops)
+    #: the ``[sweep]`` table as read, checked by ``adaptrack.sweep`` (a later layer)
+    sweep: Any = field(default=None, compare=False, repr=False)
 
     @property
     def groups(self) -> tuple[str, ...]:
@@ -329,6 +335,7 @@ def parse_scenario(
         thesis_figures=thesis_figures,
         path=None,
         stops=stops,
+        sweep=top.raw("sweep", None),
     )
 
 
