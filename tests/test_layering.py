@@ -17,6 +17,8 @@ LAYERS = [
     "codegen",
     "sim",
     "analysis",
+    "interop",
+    "export",
     "robots",
     "decentralized",
     "scenarios",
