@@ -7,6 +7,7 @@ Commands
 ``run SCENARIO``       run a scenario (bundled name or file) into ``--out/<name>/``
 ``compare SCENARIO``   run every design of a scenario, compare them in ``--out/<name>-compare/``
 ``reproduce``          run every bundled scenario: one HTML report, claims.json, plants.md
+``export SCENARIO``    write a scenario's controller as C99 or Python code (``--lang``, ``--out``)
 
 Progress (one line per simulated run) goes to stderr, results to stdout; when
 stderr is a terminal a status line also shows the elapsed time of the run in
@@ -47,7 +48,7 @@ from typing import Any, NoReturn
 
 from .._errors import AdaptrackError, one_line
 from .._version import __version__
-from . import _decentralized, _robot
+from . import _decentralized, _export, _robot
 from ._robustness import add_robustness_parser, robustness_command
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
@@ -99,6 +100,7 @@ def _parser() -> argparse.ArgumentParser:
     _robot.add_parser(sub)
     _decentralized.add_parser(sub)
     add_robustness_parser(sub)
+    _export.add_parser(sub)
     return p
 
 
@@ -359,6 +361,7 @@ def _main(argv: Sequence[str] | None) -> int:
         "robot": _robot.run,
         "decentralized": _decentralized.run,
         "robustness": robustness_command,
+        "export": _export.run,
     }
     handler = handlers[args.command]
     try:
