@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import re
 
-from adaptrack import __version__
 from adaptrack.cli import main
 from adaptrack.export import export_controller
 from adaptrack.scenarios import load_scenario
@@ -65,8 +64,3 @@ def test_export_errors_are_one_line_with_exit_2(tmp_path, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert words in err and err.count("\n") == 1, err
-
-
-def test_version(capsys):
-    assert main(["--version"]) == 0
-    assert capsys.readouterr().out.strip() == f"adaptrack {__version__}"

@@ -4,7 +4,8 @@ Commands
 --------
 ``analyze MODEL``      analyse a plant (text, Markdown, JSON or LaTeX)
 ``list``               list the bundled plants and scenarios
-``run SCENARIO``       run a scenario (bundled name or file) into ``--out/<name>/``
+``run SCENARIO``       run a scenario (bundled name or file) into ``--out/<name>/``; ends with a
+                       table of each run's status and metrics
 ``compare SCENARIO``   run every design of a scenario, compare them in ``--out/<name>-compare/``
 ``reproduce``          run every bundled scenario: one HTML report, claims.json, plants.md
 ``export SCENARIO``    write a scenario's controller as C99 or Python code (``--lang``, ``--out``)
@@ -268,7 +269,41 @@ def _run(args: argparse.Namespace) -> int:
     for c in result.claims:
         print(f"{c.claim.id}: {c.verdict}")
     print(f"wrote {path.parent}")
+    print()
+    print(_metrics_table(result.metrics_json()["runs"]))
     return EXIT_OK
+
+
+#: the columns of the summary table of ``adaptrack run`` (keys of metrics.json records)
+_SUMMARY_COLUMNS = (
+    "label",
+    "status",
+    "t_stop",
+    "rms_e1_tail",
+    "max_abs_e1_tail",
+    "control_effort",
+    "lyapunov_ok",
+)
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _metrics_table(records: Sequence[dict[str, Any]]) -> str:
+    """The runs' metrics.json records as an aligned text table (``-``: not defined)."""
+    rows = [list(_SUMMARY_COLUMNS)] + [[_cell(r[k]) for k in _SUMMARY_COLUMNS] for r in records]
+    widths = [max(len(row[j]) for row in rows) for j in range(len(_SUMMARY_COLUMNS))]
+    return "\n".join(
+        "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
+        for row in rows
+    )
 
 
 def _compare(args: argparse.Namespace) -> int:

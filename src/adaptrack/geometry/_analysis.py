@@ -118,6 +118,21 @@ class Analysis:
     def _repr_markdown_(self) -> str:
         return self.to_markdown()
 
+    def _repr_latex_(self) -> str:
+        # the equations only (a notebook renders math, not the itemized verdicts of
+        # to_latex): the design model, yhat and beta_hat of the transformation
+        m, tr = self.model, self.transformation
+        rows = [
+            rf"\dot{{{sp.latex(x)}}} &= {sp.latex(e)}" for x, e in zip(m.states, m.rhs, strict=True)
+        ]
+        rows += [
+            rf"{sp.latex(sp.Symbol(n))} &= {sp.latex(h)}"
+            for n, h in zip(m.output_names, m.outputs, strict=True)
+        ]
+        if tr is not None:
+            rows += [rf"\hat y &= {sp.latex(tr.yhat)}", rf"\hat\beta &= {sp.latex(tr.beta_hat)}"]
+        return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
+
 
 def analyze(plant: Plant) -> Analysis:
     """Analyse a plant: linearizability, relative degree, normal form, structure.

@@ -556,6 +556,9 @@ class Plant:
             lines.append(rf"{sp.latex(sp.Symbol(n))} &= {sp.latex(h)}")
         return r"$\begin{aligned}" + r" \\ ".join(lines) + r"\end{aligned}$"
 
+    def _repr_markdown_(self) -> str:
+        return self.to_markdown()
+
     def to_markdown(self) -> str:
         """A Markdown description: equations, parameters and constants."""
         out = [f"### {self.title or self.name}", ""]

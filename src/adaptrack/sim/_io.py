@@ -1,6 +1,6 @@
-"""Trajectory as a pandas DataFrame, an xarray Dataset and a NetCDF file.
+"""Trajectory as a pandas DataFrame, an xarray Dataset, and NetCDF, Parquet and CSV files.
 
-pandas and xarray are imported inside the functions, so importing adaptrack
+pandas, xarray and pyarrow are imported inside the functions, so importing adaptrack
 does not load them; they are needed only by whoever calls these views.
 
 File layout (NetCDF3 through ``xarray``'s ``scipy`` engine, so no extra
@@ -30,7 +30,17 @@ if TYPE_CHECKING:
     import pandas as pd
     import xarray as xr
 
-__all__ = ["column_labels", "from_xarray", "jsonable", "load", "save", "to_pandas", "to_xarray"]
+__all__ = [
+    "column_labels",
+    "from_xarray",
+    "jsonable",
+    "load",
+    "save",
+    "to_csv",
+    "to_pandas",
+    "to_parquet",
+    "to_xarray",
+]
 
 FORMAT = "adaptrack.Trajectory"
 FORMAT_VERSION = 1
@@ -277,3 +287,38 @@ def load(path: str | PathLike[str]) -> Trajectory:
             "Trajectory.save writes"
         ) from err
     return from_xarray(ds, source=path)
+
+
+def to_parquet(traj: Trajectory, path: str | PathLike[str]) -> Path:
+    """Write :func:`to_pandas` to Parquet (pyarrow), its metadata in the file's schema.
+
+    The metadata of ``DataFrame.attrs`` (status, reason, names, settings, versions) is
+    stored as one JSON text under the schema key ``b"adaptrack"``, so ``pandas.read_parquet``
+    gives the columns and ``pyarrow.parquet.read_schema(path).metadata[b"adaptrack"]`` the
+    rest.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    df = to_pandas(traj)
+    meta = {"format": FORMAT, "format_version": FORMAT_VERSION, **_versions()}
+    meta.update(jsonable(df.attrs))
+    df.attrs = {}  # pandas would store its own copy of attrs; ours is the JSON below
+    table = pa.Table.from_pandas(df, preserve_index=True)
+    schema_meta = dict(table.schema.metadata or {})
+    schema_meta[b"adaptrack"] = json.dumps(meta, ensure_ascii=False).encode("utf-8")
+    path = Path(path)
+    pq.write_table(table.replace_schema_metadata(schema_meta), path)
+    return path
+
+
+def to_csv(traj: Trajectory, path: str | PathLike[str]) -> Path:
+    """Write :func:`to_pandas` as CSV: a header row, then one row per time point.
+
+    Floats are written with ``repr`` precision (17 significant digits where needed),
+    so the numbers read back exactly. CSV holds no metadata: use NetCDF or Parquet
+    to keep the status, names and settings with the data.
+    """
+    path = Path(path)
+    to_pandas(traj).to_csv(path, float_format=None)
+    return path

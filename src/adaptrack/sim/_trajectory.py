@@ -13,6 +13,7 @@ import numpy as np
 
 from .._errors import AdaptrackError
 from ..codegen import STATUS_CODES
+from ._repr import TrajectoryViews
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -78,7 +79,7 @@ class Status(enum.IntEnum):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Trajectory:
+class Trajectory(TrajectoryViews):
     """One closed-loop run, on the output time grid (up to where it stopped).
 
     Attributes

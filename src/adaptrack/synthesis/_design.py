@@ -33,6 +33,10 @@ if TYPE_CHECKING:
 
 __all__ = ["METRICS", "Adaptation", "Design"]
 
+#: controller states besides the estimates that the notebook display writes out (more
+#: are named only: the P1 of a fourth-order plant alone has 16 long equations)
+_SHOWN_STATES = 6
+
 #: metric of an adaptive law ``phat' = W tau`` -> what W is and the term of V it pairs with
 METRICS: Mapping[str, str] = {
     "inverse": "W = Gamma^-1, V has ptilde^T Gamma ptilde",
@@ -260,6 +264,72 @@ class Design:
     def n_controller_states(self) -> int:
         """``len(c)``."""
         return len(self.controller_states)
+
+    def _laws_latex(self) -> str:
+        """The control law and the controller's state equations as one aligned block.
+
+        Every input's law ``u = u(x, c, r, d)`` and the estimates' adaptive law are
+        shown; the other controller states (P1, filters) too when there are at most
+        :data:`_SHOWN_STATES` of them, else they are named (``controller_rhs`` has them).
+        """
+        names = self._latex_names()
+
+        def tex(e: Any) -> str:
+            return sp.latex(e, symbol_names=names)
+
+        rows = [rf"{tex(u)} &= {tex(e)}" for u, e in zip(self.inputs, self.control, strict=True)]
+        lo, hi = self.estimate_slice
+        rest = [i for i in range(self.n_controller_states) if not lo <= i < hi]
+        shown = [*range(lo, hi), *(rest if len(rest) <= _SHOWN_STATES else [])]
+        for i in shown:
+            c, e = self.controller_states[i], self.controller_rhs[i]
+            rows.append(rf"\dot{{{tex(c)}}} &= {tex(e)}")
+        if len(rest) > _SHOWN_STATES:
+            rows.append(
+                rf"&\text{{and {len(rest)} more controller states }}"
+                rf"({tex(self.controller_states[rest[0]])}, \ldots)\text{{: see controller\_rhs}}"
+            )
+        return r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}"
+
+    def _latex_names(self) -> dict[sp.Symbol, str]:
+        """Display names: ``p_hat`` as \\hat{p}, the reference entries as y_d^{(j)}."""
+        out: dict[sp.Symbol, str] = {}
+        for s in self.controller_states:
+            base, hat, tail = str(s).partition("_hat")
+            if hat and not tail:
+                out[s] = rf"\hat{{{sp.latex(sp.Symbol(base))}}}"
+        k = 0
+        several = len(self.reference_orders) > 1
+        for i, order in enumerate(self.reference_orders):
+            for j in range(order + 1):
+                sub = f"d,{i + 1}" if several else "d"
+                out[self.reference_symbols[k]] = f"y_{{{sub}}}" + (f"^{{({j})}}" if j else "")
+                k += 1
+        return out
+
+    def _repr_latex_(self) -> str:
+        return f"${self._laws_latex()}$"
+
+    def _repr_markdown_(self) -> str:
+        def names(syms: tuple[sp.Symbol, ...]) -> str:
+            return ", ".join(f"`{s}`" for s in syms) or "none"
+
+        gains = ", ".join(
+            f"`{s}` = {v:g}" for s, v in zip(self.gain_symbols, self.gain_values, strict=True)
+        )
+        out = [f"### Design `{self.method}` for plant `{self.plant.name}`", ""]
+        if self.description:
+            out += [self.description.strip(), ""]
+        out += [
+            "| | |",
+            "|---|---|",
+            f"| controller state c | {names(self.controller_states)} |",
+            f"| reference r | {names(self.reference_symbols)} |",
+            f"| constants d | {gains or 'none'} |",
+            "",
+            f"$${self._laws_latex()}$$",
+        ]
+        return "\n".join(out) + "\n"
 
     def content_key(self) -> str:
         """Stable text of every expression and layout (hashed by codegen for its cache)."""
