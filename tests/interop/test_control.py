@@ -193,3 +193,18 @@ def test_from_control_refuses_other_objects():
         from_control(control.tf([1], [1, 1]))
     with pytest.raises(InteropError, match="not in the system's params"):
         from_control(_ex3_8_1_system(lambda t, x, u, params: x), parameters=["q"])
+
+
+def test_from_control_with_arrays_and_a_state_space_system():
+    A = np.array([[0.0, 1.0], [-2.0, -3.0]])
+    B = np.array([0.0, 2.0])
+    x0, x1, u = sp.symbols("x_0 x_1 u_0", real=True)
+    want = (x1, -2 * x0 - 3 * x1 + 2 * u)
+    # matrix products and an array times a symbol stay symbolic
+    sys = control.nlsys(lambda t, x, u, params: A @ x + B * u[0], None, states=2, inputs=1)
+    got = from_control(sys, name="lin").rhs
+    assert all(sp.nsimplify(g - w) == 0 for g, w in zip(got, want, strict=True))
+    ss = control.ss(A, B.reshape(2, 1), [[1.0, 0.0]], 0.0)
+    plant = from_control(ss, name="lin_ss")
+    assert all(sp.nsimplify(g - w) == 0 for g, w in zip(plant.rhs, want, strict=True))
+    assert sp.nsimplify(plant.outputs[0] - x0) == 0

@@ -270,7 +270,9 @@ class _Symbolic:
         if method != "__call__" or fn is None or kwargs:
             return NotImplemented
         if any(isinstance(v, np.ndarray) for v in inputs):
-            return NotImplemented  # numpy loops over the array's entries itself
+            # an array with a symbol (A * x[0]): as an object array, numpy loops over
+            # the entries and calls their operators and methods
+            return ufunc(*(np.asarray(v, dtype=object) for v in inputs))
         return _Symbolic(fn(*(_sym(v) for v in inputs)))
 
     def __float__(self) -> float:
