@@ -1,4 +1,4 @@
-"""The terminal: ``adaptrack --version`` and the metrics table that ends ``adaptrack run``."""
+"""The terminal: ``adaptrack --version`` and the metrics table at the end of ``adaptrack run``."""
 
 from __future__ import annotations
 
@@ -24,7 +24,8 @@ def test_run_ends_with_the_metrics_table(tmp_path, capsys):
     lines = capsys.readouterr().out.rstrip("\n").splitlines()
     records = json.loads((tmp_path / "o" / "custom" / "metrics.json").read_text())["runs"]
     assert [r["status"] for r in records] == ["OK", "STATE_BOUND"]
-    table = lines[-1 - len(records) :]
+    assert lines[-1] == f"wrote {tmp_path / 'o' / 'custom'}"
+    table = lines[-2 - len(records) : -1]
     head = table[0].split()
     assert head == [
         "label", "status", "t_stop", "rms_e1_tail", "max_abs_e1_tail", "control_effort",

@@ -5,7 +5,7 @@ Commands
 ``analyze MODEL``      analyse a plant (text, Markdown, JSON or LaTeX)
 ``list``               list the bundled plants and scenarios
 ``run SCENARIO``       run a scenario (bundled name or file) into ``--out/<name>/``; ends with a
-                       table of each run's status and metrics
+                       table of each run's status and metrics, then the folder written
 ``compare SCENARIO``   run every design of a scenario, compare them in ``--out/<name>-compare/``
 ``reproduce``          run every bundled scenario: one HTML report, claims.json, plants.md
 ``export SCENARIO``    write a scenario's controller as C99 or Python code (``--lang``, ``--out``)
@@ -268,9 +268,10 @@ def _run(args: argparse.Namespace) -> int:
         path = _final(write_run_report(result), staging, args.out)
     for c in result.claims:
         print(f"{c.claim.id}: {c.verdict}")
-    print(f"wrote {path.parent}")
     print()
     print(_metrics_table(result.metrics_json()["runs"]))
+    # the folder stays the last line (scripts read it)
+    print(f"wrote {path.parent}")
     return EXIT_OK
 
 
