@@ -208,3 +208,33 @@ def test_from_control_with_arrays_and_a_state_space_system():
     plant = from_control(ss, name="lin_ss")
     assert all(sp.nsimplify(g - w) == 0 for g, w in zip(plant.rhs, want, strict=True))
     assert sp.nsimplify(plant.outputs[0] - x0) == 0
+
+
+def test_gains_and_true_parameters_are_python_control_params():
+    design, ref, x0, phat0 = ex3_8_1()
+    loop = to_control(design, reference=ref).closed_loop
+    T = np.linspace(0.0, 0.5, 26)
+    c0 = [*phat0, *design.controller_init[1:]]
+    resp = control.input_output_response(
+        loop,
+        T,
+        0.0,
+        [*x0, *c0],
+        params={"p": 1.5, "k_1": -80.0},
+        solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL},
+    )
+    run = simulate(
+        design,
+        reference=ref,
+        t_final=0.5,
+        t_eval=T,
+        x0=x0,
+        phat0=phat0,
+        p={"p": 1.5},
+        gains={"k_1": -80.0},
+        options=SimOptions(rtol=RTOL, atol=ATOL),
+    )
+    scale = np.max(np.abs(run.x), axis=0)
+    np.testing.assert_array_less(np.abs(resp.outputs[:2].T - run.x) / scale, SCIPY_RTOL)
+    default = simulate(design, reference=ref, t_final=0.5, t_eval=T, x0=x0, phat0=phat0)
+    assert np.max(np.abs(default.x - run.x)) > 1e-3  # the params did change the loop
