@@ -28,7 +28,7 @@ def main(quick: bool = False, out: Path | None = None) -> dict:
     plant = load_model(HERE / "pendulum.toml")
     wrong = [5.0, 1.0]
     designs = {
-        "Algorithm I": mrac(plant, poles=[-4.0, -4.0], Gamma=1.0, P0=1.0, phat0=wrong),
+        "Algorithm I": mrac(plant, poles=[-4.0, -4.0], Gamma=0.1, P0=1.0, phat0=wrong),
         "non-adaptive": nonadaptive(plant, poles=[-4.0, -4.0], phat=wrong),
     }
     t = sp.Symbol("t", real=True)

@@ -21,8 +21,9 @@ def main(quick: bool = False, out: Path | None = None) -> dict:
     plant = load_model(HERE / "pendulum.toml")
     analysis = analyze(plant)
     print(analysis.to_text())
-    # error poles at -4 (s^2 + 8 s + 16), Gamma = I, P1(0) = I, estimates off by 50 %
-    design = mrac(plant, poles=[-4.0, -4.0], Gamma=1.0, P0=1.0, phat0=[5.0, 1.0])
+    # error poles at -4 (s^2 + 8 s + 16), Gamma = 0.1 I (adaptation gain 10, as in
+    # Example 3.8.1), P1(0) = I, estimates (5, 1) against the true (9.81, 0.5)
+    design = mrac(plant, poles=[-4.0, -4.0], Gamma=0.1, P0=1.0, phat0=[5.0, 1.0])
     t = sp.Symbol("t", real=True)
     y_d = 0.5 * sp.sin(t)
     reference = sp.ImmutableMatrix([sp.diff(y_d, t, k) for k in range(3)])
