@@ -4,10 +4,12 @@ Commands
 --------
 ``analyze MODEL``      analyse a plant (text, Markdown, JSON or LaTeX)
 ``list``               list the bundled plants and scenarios
-``run SCENARIO``       run a scenario (bundled name or file) into ``--out/<name>/``
+``run SCENARIO``       run a scenario (bundled name or file) into ``--out/<name>/``; ends with a
+                       table of each run's status and metrics, then the folder written
 ``compare SCENARIO``   run every design of a scenario, compare them in ``--out/<name>-compare/``
 ``reproduce``          run every bundled scenario: one HTML report, claims.json, plants.md
 ``sweep SCENARIO``     run or resume a scenario's ``[sweep]`` into ``--out/<name>/`` (Parquet)
+``export SCENARIO``    write a scenario's controller as C99 or Python code (``--lang``, ``--out``)
 
 Progress (one line per simulated run) goes to stderr, results to stdout; when
 stderr is a terminal a status line also shows the elapsed time of the run in
@@ -48,7 +50,7 @@ from typing import Any, NoReturn
 
 from .._errors import AdaptrackError, one_line
 from .._version import __version__
-from . import _decentralized, _robot
+from . import _decentralized, _export, _robot
 from ._robustness import add_robustness_parser, robustness_command
 from ._sweep import add_sweep_parser, sweep_command
 
@@ -102,6 +104,7 @@ def _parser() -> argparse.ArgumentParser:
     _decentralized.add_parser(sub)
     add_robustness_parser(sub)
     add_sweep_parser(sub)
+    _export.add_parser(sub)
     return p
 
 
@@ -277,8 +280,43 @@ def _run(args: argparse.Namespace) -> int:
     _print_guidance(result.runs)
     for c in result.claims:
         print(f"{c.claim.id}: {c.verdict}")
+    print()
+    print(_metrics_table(result.metrics_json()["runs"]))
+    # the folder stays the last line (scripts read it)
     print(f"wrote {path.parent}")
     return EXIT_OK
+
+
+#: the columns of the summary table of ``adaptrack run`` (keys of metrics.json records)
+_SUMMARY_COLUMNS = (
+    "label",
+    "status",
+    "t_stop",
+    "rms_e1_tail",
+    "max_abs_e1_tail",
+    "control_effort",
+    "lyapunov_ok",
+)
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _metrics_table(records: Sequence[dict[str, Any]]) -> str:
+    """The runs' metrics.json records as an aligned text table (``-``: not defined)."""
+    rows = [list(_SUMMARY_COLUMNS)] + [[_cell(r[k]) for k in _SUMMARY_COLUMNS] for r in records]
+    widths = [max(len(row[j]) for row in rows) for j in range(len(_SUMMARY_COLUMNS))]
+    return "\n".join(
+        "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
+        for row in rows
+    )
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -373,6 +411,7 @@ def _main(argv: Sequence[str] | None) -> int:
         "decentralized": _decentralized.run,
         "robustness": robustness_command,
         "sweep": sweep_command,
+        "export": _export.run,
     }
     handler = handlers[args.command]
     try:
