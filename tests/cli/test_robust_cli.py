@@ -194,7 +194,7 @@ def test_a_successful_run_replaces_the_folder_whole(tmp_path: Path, monkeypatch,
     assert mode == 0o777 & ~umask
 
 
-def test_progress_status_line_on_a_terminal(monkeypatch):
+def test_progress_bar_on_a_terminal(monkeypatch):
     import io
     import time
 
@@ -208,13 +208,14 @@ def test_progress_status_line_on_a_terminal(monkeypatch):
     monkeypatch.setattr(_main.sys, "stderr", term)
     with _main._Status("demo") as status:
         status.line("[demo 1/3] a: OK", 1, 3)
-        deadline = time.monotonic() + 30  # the status thread refreshes once a second
-        while "run 2/3 running" not in term.getvalue() and time.monotonic() < deadline:
+        deadline = time.monotonic() + 30  # the thread refreshes the bar once a second
+        while term.getvalue().count("1/3") < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
+        status.line("[demo 2/3] b: OK", 2, 3)
     text = term.getvalue()
-    assert "[demo 1/3] a: OK\n" in text
-    assert "demo: run 2/3 running, " in text and "(Ctrl-C stops)" in text
-    assert text.endswith("\r\033[K")  # the status line is cleared at the end
+    assert "[demo 1/3] a: OK\n" in text and "[demo 2/3] b: OK\n" in text
+    # the bar: what runs, how far, the rate in runs per second
+    assert "demo (Ctrl-C stops)" in text and "2/3" in text and "run/s" in text
 
 
 def test_no_status_line_when_not_a_terminal(capsys):

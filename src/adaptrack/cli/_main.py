@@ -12,8 +12,8 @@ Commands
 ``export SCENARIO``    write a scenario's controller as C99 or Python code (``--lang``, ``--out``)
 
 Progress (one line per simulated run) goes to stderr, results to stdout; when
-stderr is a terminal a status line also shows the elapsed time of the run in
-progress. Every error is one line on stderr (usage errors too; the usage text is
+stderr is a terminal a progress bar (tqdm) also shows the runs done, their rate and
+the elapsed time. Every error is one line on stderr (usage errors too; the usage text is
 shown by ``--help``); warnings are one line each, ``adaptrack: warning: ...``.
 Output folders are written into a temporary folder and moved into place at the
 end, so a failed or interrupted command leaves no half-written results.
@@ -40,7 +40,6 @@ import os
 import sys
 import tempfile
 import threading
-import time
 import traceback
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -174,38 +173,42 @@ def _list(args: argparse.Namespace) -> int:
 
 
 class _Status:
-    """Progress on stderr: one line per finished run, and on a terminal a status line with
-    the elapsed time of the run in progress (refreshed every second by a thread)."""
+    """Progress on stderr: one line per finished run, and on a terminal a progress bar
+    (tqdm) of the runs of the scenario in progress, with the elapsed time refreshed
+    every second by a thread; nothing but the lines when stderr is not a terminal."""
 
     def __init__(self, what: str) -> None:
         self.what = what
         self.tty = sys.stderr.isatty()
-        self.done, self.total = 0, 0
-        self.start = self.since = time.monotonic()
         self.lock = threading.Lock()
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._tick, daemon=True)
+        self.bar: Any = None
 
     def _tick(self) -> None:
         while not self.stop.wait(1.0):
             with self.lock:
-                total = f"/{self.total}" if self.total else ""
-                elapsed = time.monotonic() - self.since
-                sys.stderr.write(
-                    f"\r\033[K{self.what}: run {self.done + 1}{total} running, {elapsed:.0f} s "
-                    "(Ctrl-C stops)"
-                )
-                sys.stderr.flush()
+                if self.bar is not None:
+                    self.bar.refresh()
 
     def line(self, text: str, done: int = 0, total: int = 0) -> None:
         with self.lock:
-            if self.tty:
-                sys.stderr.write("\r\033[K")
-            print(text, file=sys.stderr, flush=True)
-            self.done, self.total, self.since = done, total, time.monotonic()
+            if self.bar is None:
+                print(text, file=sys.stderr, flush=True)
+                return
+            self.bar.write(text, file=sys.stderr)
+            if total and self.bar.total != total:
+                self.bar.reset(total=total)
+            self.bar.n = done
+            self.bar.refresh()
 
     def __enter__(self) -> _Status:
         if self.tty:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                desc=f"{self.what} (Ctrl-C stops)", unit="run", file=sys.stderr, leave=False
+            )
             self.thread.start()
         return self
 
@@ -213,8 +216,8 @@ class _Status:
         self.stop.set()
         if self.thread.is_alive():
             self.thread.join()
-            sys.stderr.write("\r\033[K")
-            sys.stderr.flush()
+        if self.bar is not None:
+            self.bar.close()
 
 
 @contextmanager
