@@ -6,7 +6,9 @@ robot file or a bundled name (:func:`load_robot`), or from :class:`Joint` and
 regressor over the base inertial parameters and the Slotine-Li regressor,
 symbolically and compiled (:meth:`Manipulator.compile`), and the
 flexible-joint plant (6.3.1)-(6.3.3) (:meth:`Manipulator.with_flexible_joints`)
-and the DC-motor-driven plant (8.3.1) (:meth:`Manipulator.with_dc_motors`).
+and the DC-motor-driven plant (8.3.1) (:meth:`Manipulator.with_dc_motors`);
+the controllers of section 6.2 (:func:`computed_torque`, :func:`craig`,
+:func:`slotine_li`) and their closed loop (:func:`simulate_robot`).
 See ``docs/robots.md``.
 """
 
@@ -15,6 +17,11 @@ from ._chain import PARAMETER_NAMES as PARAMETER_NAMES
 from ._chain import Joint as Joint
 from ._chain import Link as Link
 from ._chain import rotation_rpy as rotation_rpy
+from ._closed_loop import simulate_robot as simulate_robot
+from ._controllers import RobotController as RobotController
+from ._controllers import computed_torque as computed_torque
+from ._controllers import craig as craig
+from ._controllers import slotine_li as slotine_li
 from ._dynamics import Dynamics as Dynamics
 from ._files import bundled_robots as bundled_robots
 from ._files import load_robot as load_robot
@@ -33,11 +40,16 @@ __all__ = [
     "Joint",
     "Link",
     "Manipulator",
+    "RobotController",
     "bundled_robots",
+    "computed_torque",
+    "craig",
     "dc_motor_plant",
     "flexible_joint_plant",
     "from_urdf",
     "load_robot",
     "parse_robot",
     "rotation_rpy",
+    "simulate_robot",
+    "slotine_li",
 ]

@@ -50,6 +50,7 @@ _TOP_KEYS = (
     "description",
     "source",
     "plant",
+    "robot",
     "reference",
     "simulation",
     "design",
@@ -88,6 +89,9 @@ class Scenario:
         The scenario file (None for text parsed without a file).
     quick
         True for the shortened version made by :meth:`quick_version`.
+    robot
+        The :class:`~adaptrack.robots.Manipulator` of a robot scenario (``robot =
+        ...`` in the file; ``plant`` is then its layout), else None.
     """
 
     name: str
@@ -105,6 +109,7 @@ class Scenario:
     sensitivity: SensitivitySpec | None = None
     path: str | None = None
     quick: bool = False
+    robot: Any = field(default=None, compare=False, repr=False)
 
     @property
     def groups(self) -> tuple[str, ...]:
@@ -249,9 +254,17 @@ def parse_scenario(
     description = top.string("description", "")
     source = top.string("source", "")
 
-    plant_ref = top.string("plant", required=True)
-    plant = plant_file = None
-    if isinstance(plant_ref, str):
+    robot = None
+    if "robot" in data:  # a robot scenario (adaptrack.scenarios._robot_specs)
+        from ._robot_specs import robot_plant
+
+        plant_ref, robot, plant, plant_file = robot_plant(
+            top, Path(base_dir) if base_dir else None, problems
+        )
+    else:
+        plant_ref = top.string("plant", required=True)
+        plant = plant_file = None
+    if "robot" not in data and isinstance(plant_ref, str):
         try:
             plant, plant_file = _load_plant(plant_ref, Path(base_dir) if base_dir else None)
         except AdaptrackError as exc:
@@ -300,4 +313,5 @@ def parse_scenario(
         assumptions=tuple(a for a in assumptions if a is not None),
         sensitivity=sensitivity,
         path=None,
+        robot=robot,
     )

@@ -217,6 +217,10 @@ def simulate_design(scenario: Scenario, spec: DesignSpec, analysis: Any = None) 
     """Synthesize ``spec`` for the scenario's plant, simulate it and measure the run."""
     from ..sim import SimOptions, SimulationError, simulate
 
+    if scenario.robot is not None:  # robot laws run in the robot closed loop
+        from ._robot_specs import simulate_robot_design
+
+        return simulate_robot_design(scenario, spec)
     sim = scenario.simulation
     t0 = time.perf_counter()
     design = _synthesize(scenario, spec, analysis)
@@ -331,7 +335,7 @@ def run_scenario(
     from ..geometry import analyze
 
     t0 = time.perf_counter()
-    analysis = analyze(scenario.plant)
+    analysis = analyze(scenario.plant) if scenario.robot is None else None
     sens = scenario.sensitivity
     total = len(scenario.designs) + (len(sens.Gamma) * len(sens.P0_scale) if sens else 0)
     done = [0]
