@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _tolerances import CLOSED_FORM_FACTOR
 from scipy.integrate import solve_ivp
 
+from _tolerances import CLOSED_FORM_FACTOR
 from adaptrack.analysis import lyapunov_check
 from adaptrack.robots import computed_torque, craig, load_robot, simulate_robot, slotine_li
 from adaptrack.synthesis import OptionsError, Reference, sum_of_sinusoids
@@ -119,5 +119,5 @@ def test_craig_projection_keeps_mhat_definite(arm):
 def test_craig_refuses_a_box_that_loses_definiteness(arm):
     with pytest.raises(OptionsError, match="positive definite"):
         craig(arm, K1=20, K2=100, Gamma=1.0, bounds=[[0.1, 10.0]] * 6)
-    with pytest.raises(OptionsError, match="Hurwitz|positive definite"):
+    with pytest.raises(OptionsError, match=r"Hurwitz|positive definite"):
         computed_torque(arm, K1=-1.0, K2=1.0)
