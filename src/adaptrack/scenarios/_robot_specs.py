@@ -1,7 +1,7 @@
 """Robot scenarios: ``robot = "name or path"`` in place of ``plant``.
 
-A scenario file that names a robot (a bundled robot, a ``.urdf`` file or a robot
-``.toml`` file, :func:`adaptrack.robots.load_robot` / :func:`~adaptrack.robots.from_urdf`)
+A scenario file that names a robot (a bundled robot, such as ``arm2_ex6_4_1`` or
+the 6-joint URDF arm ``chain6``, a ``.urdf`` file or a robot ``.toml`` file, :func:`adaptrack.robots.load_robot` / :func:`~adaptrack.robots.from_urdf`)
 runs its ``[[design]]`` tables with the robot laws of the method registry
 (``computed_torque``, ``craig``, ``slotine_li``) in the robot closed loop
 (:func:`adaptrack.robots.simulate_robot`). The reference has one entry per joint
@@ -19,6 +19,7 @@ simulates or analyses them.
 from __future__ import annotations
 
 import time
+from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -94,6 +95,10 @@ def robot_plant(
     path = None
     if ref.endswith((".toml", ".urdf")) or "/" in ref:
         path = Path(ref) if Path(ref).is_absolute() else (base_dir or Path.cwd()) / ref
+    else:  # a bundled URDF arm (robots/data/<name>.urdf), else a bundled robot file
+        bundled = resources.files("adaptrack.robots").joinpath("data", f"{ref}.urdf")
+        if bundled.is_file():
+            path = Path(str(bundled))
     try:
         if path is not None and path.suffix == ".urdf":
             robot = from_urdf(path)
