@@ -90,9 +90,9 @@ def simulate_robot(
     reference: Any,
     t_final: float,
     t_eval: Sequence[float] | np.ndarray | None = None,
-    q0: Sequence[float] | None = None,
-    qd0: Sequence[float] | None = None,
-    theta0: Sequence[float] | None = None,
+    q0: Sequence[float] | np.ndarray | None = None,
+    qd0: Sequence[float] | np.ndarray | None = None,
+    theta0: Sequence[float] | np.ndarray | None = None,
     rtol: float = 1e-8,
     atol: float = 1e-10,
     max_step: float = np.inf,
@@ -184,7 +184,8 @@ def simulate_robot(
     g = controller.gains
     kind = CONTROLLER_KINDS.index(controller.kind)
     z1, z2 = np.zeros(r), np.zeros((n, 2 * n))
-    yreg = ysl = nb.no_regressor
+    yreg: Any = nb.no_regressor
+    ysl: Any = nb.no_regressor
     if kind == 2:
         ysl = dyn.kernel("Y_slotine_li")
         dyn.slotine_li_regressor(q_init, q_init, q_init, q_init)  # compile before passing it

@@ -358,6 +358,15 @@ def slotine_li(
     return RobotController(kind="slotine_li", robot=robot, gains=gains, theta=th)
 
 
+def _factory(law: Any) -> Any:
+    """The registry's ``factory(robot, analysis=None, **options)`` around a robot law."""
+
+    def factory(robot: Any, analysis: Any = None, **options: Any) -> Any:
+        return law(robot, **options)
+
+    return factory
+
+
 def _register() -> None:
     """The three laws in the synthesis method registry (scenario files name them)."""
     from ..synthesis import Method, MethodOption, register_method
@@ -368,7 +377,7 @@ def _register() -> None:
     register_method(
         Method(
             name="computed_torque",
-            factory=lambda robot, analysis=None, **o: computed_torque(robot, **o),
+            factory=_factory(computed_torque),
             options=(
                 gain("K1", "the velocity gain of (6.2.4)"),
                 gain("K2", "the position gain of (6.2.4)"),
@@ -382,7 +391,7 @@ def _register() -> None:
     register_method(
         Method(
             name="craig",
-            factory=lambda robot, analysis=None, **o: craig(robot, **o),
+            factory=_factory(craig),
             options=(
                 gain("K1", "k1 of (6.2.6)"),
                 gain("K2", "k2 of (6.2.6)"),
@@ -400,7 +409,7 @@ def _register() -> None:
     register_method(
         Method(
             name="slotine_li",
-            factory=lambda robot, analysis=None, **o: slotine_li(robot, **o),
+            factory=_factory(slotine_li),
             options=(
                 gain("Lambda", "the sliding surface s = e' + Lambda e"),
                 gain("K_D", "the damping term -K_D s"),

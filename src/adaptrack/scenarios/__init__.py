@@ -8,7 +8,7 @@ measures the runs and decides every claim from the numbers.
 >>> from adaptrack.scenarios import bundled_scenarios, load_scenario
 >>> names = bundled_scenarios()
 >>> len(names), names[:3]
-(12, ['ex3_8_1', 'ex3_8_1_long', 'ex4_2_4'])
+(14, ['ex3_8_1', 'ex3_8_1_long', 'ex4_2_4'])
 >>> load_scenario("ex6_3_1").claims[0].role
 <Role.THESIS: 'thesis'>
 """

@@ -1,12 +1,13 @@
 """Robot scenarios: ``robot = "name or path"`` in place of ``plant``.
 
 A scenario file that names a robot (a bundled robot, such as ``arm2_ex6_4_1`` or
-the 6-joint URDF arm ``chain6``, a ``.urdf`` file or a robot ``.toml`` file, :func:`adaptrack.robots.load_robot` / :func:`~adaptrack.robots.from_urdf`)
-runs its ``[[design]]`` tables with the robot laws of the method registry
+the 6-joint URDF arm ``chain6``, a ``.urdf`` file or a robot ``.toml`` file;
+:func:`adaptrack.robots.load_robot`, :func:`~adaptrack.robots.from_urdf`) runs
+its ``[[design]]`` tables with the robot laws of the method registry
 (``computed_torque``, ``craig``, ``slotine_li``) in the robot closed loop
-(:func:`adaptrack.robots.simulate_robot`). The reference has one entry per joint
-(``q_d``), ``x0`` is ``(q(0), q'(0))`` and an estimate vector has one entry per
-base parameter.
+(:func:`adaptrack.robots.simulate_robot`). The reference has one entry per
+joint (``q_d``), ``x0`` is ``(q(0), q'(0))`` and an estimate vector has one
+entry per base parameter.
 
 The scenario's ``plant`` is then the robot's *layout*: states ``q1..qn,
 dq1..dqn``, inputs ``u1..un``, outputs the joint positions, and the base
@@ -21,7 +22,7 @@ from __future__ import annotations
 import time
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import sympy as sp
@@ -133,7 +134,7 @@ def simulate_robot_design(scenario: Scenario, spec: DesignSpec) -> RunResult:
     t0 = time.perf_counter()
     robot = scenario.robot
     try:
-        controller = method(spec.method).synthesize(robot, **spec.options)
+        controller: Any = method(spec.method).synthesize(robot, **spec.options)
         x0 = np.asarray(sim.x0, dtype=float)
         traj = simulate_robot(
             controller,
