@@ -13,6 +13,11 @@
    of the time per call, and the ratio adaptrack / Pinocchio. The same
    straight-line code run by the interpreter (``backend="python"``, no compile
    step) is timed too, as the alternative to numba.
+3. A Slotine-Li run of the arm over 10 s (``simulate_robot``, the compiled closed
+   loop): in a fresh process with the warm kernel cache, the time to make the
+   law (which computes the base parameters) and the first run; then, in that
+   process, the minimum over repeats of the time per run, with the solver's
+   right-hand-side evaluations and the time per evaluation.
 
 The arm: the UR5 of ``example-robot-data`` when that package is installed,
 otherwise the 6-joint test arm ``tests/robots/data/chain6.urdf``.
@@ -41,6 +46,35 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 _ERD = "cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
+
+_SLOTINE_LI = """
+import json, sys, time
+import numpy as np
+t0 = time.perf_counter()
+import adaptrack.robots as robots
+from adaptrack.synthesis import Reference, sum_of_sinusoids
+robot = robots.from_urdf(sys.argv[1])
+n = robot.n
+ref = Reference.stack([sum_of_sinusoids([(0.3, 0.8 + 0.2 * i), (0.1, 2.7 * (0.8 + 0.2 * i))])
+                       for i in range(1, n + 1)])
+t1 = time.perf_counter()
+law = robots.slotine_li(robot, Lambda=5.0, K_D=20.0, Gamma=20.0,
+                        theta0=np.zeros(len(robot.base_parameters.names)))
+t2 = time.perf_counter()
+grid = np.linspace(0.0, 10.0, 1001)
+run = robots.simulate_robot(law, reference=ref, t_final=10.0, t_eval=grid, q0=np.zeros(n),
+                            qd0=np.zeros(n))
+t3 = time.perf_counter()
+best = float("inf")
+for _ in range(int(sys.argv[2])):
+    t = time.perf_counter()
+    run = robots.simulate_robot(law, reference=ref, t_final=10.0, t_eval=grid, q0=np.zeros(n),
+                                qd0=np.zeros(n))
+    best = min(best, time.perf_counter() - t)
+print(json.dumps({"load": t1 - t0, "law": t2 - t1, "first_run": t3 - t2, "run": best,
+                  "nfev": run.nfev, "status": run.status.name,
+                  "max_abs_e_tail": float(np.abs(run.e[grid >= 8.0, :n]).max())}))
+"""
 
 _CHILD = """
 import json, sys, time
@@ -86,6 +120,20 @@ def build_times(path: Path) -> dict[str, dict[str, float]]:
             )
             out[label] = json.loads(res.stdout.strip().splitlines()[-1])
     return out
+
+
+def slotine_li_run(path: Path, repeats: int) -> dict[str, float]:
+    """Section 3 in a fresh process (the kernel cache of the caller's environment)."""
+    env = {**os.environ}
+    env["PYTHONPATH"] = str(ROOT / "src") + os.pathsep + env.get("PYTHONPATH", "")
+    res = subprocess.run(
+        [sys.executable, "-c", _SLOTINE_LI, str(path), str(repeats)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return json.loads(res.stdout.strip().splitlines()[-1])
 
 
 def per_call(fn, args, calls: int, repeats: int) -> float:
@@ -172,6 +220,13 @@ def main() -> None:
             f"{t_ref * 1e6:9.2f} us  {t_ours / t_ref:5.2f} / {t_raw / t_ref:5.2f} / "
             f"{t_py / t_ref:5.0f}"
         )
+    sl = slotine_li_run(path, args.repeats)
+    print(
+        f"Slotine-Li, 10 s run: make the law {sl['law']:.2f} s (base parameters), first run "
+        f"{sl['first_run']:.2f} s, then {sl['run']:.3f} s per run ({sl['nfev']} evaluations, "
+        f"{sl['run'] / sl['nfev'] * 1e6:.1f} us each; {sl['status']}, tail max |e| "
+        f"{sl['max_abs_e_tail']:.2g} rad)"
+    )
 
 
 if __name__ == "__main__":
