@@ -430,6 +430,10 @@ def scenario_figures(result: ScenarioResult) -> dict[str, Figure]:
         :func:`run_figures` of its runs and, with a sweep, ``sensitivity``.
     """
     figs = run_figures(result.runs, result.scenario.name)
+    if result.scenario.robot is not None:  # lambda_min(Mhat) in place of beta_hat
+        from ._robot_figures import robot_figures
+
+        figs = robot_figures(result, figs)
     sens = sensitivity_figure(result)
     if sens is not None:
         figs["sensitivity"] = sens

@@ -298,6 +298,7 @@ _CAPTIONS = {
     "u": "control input u, every run",
     "x": "plant states, every run",
     "beta_hat": "|beta_hat|, the distance of the estimated model to its singular set (log scale)",
+    "mhat": "lambda_min(Mhat(q)), the smallest eigenvalue of the estimated inertia matrix (log)",
     "phat": "parameter estimates of the adaptive runs, true values dashed",
     "V": "Lyapunov function V of the adaptive runs (log scale); it must not increase",
 }
