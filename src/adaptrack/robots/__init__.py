@@ -11,6 +11,8 @@ holonomic constraints with the reduced coordinates of §6.4
 (:func:`holonomic_constraint`), the adaptive motion and force law
 (:class:`ConstrainedLaw`) and the DAE simulation with the contact force
 (:func:`simulate_constrained`), rigid or with flexible joints (§7.6).
+the controllers of section 6.2 (:func:`computed_torque`, :func:`craig`,
+:func:`slotine_li`) and their closed loop (:func:`simulate_robot`).
 See ``docs/robots.md``.
 """
 
@@ -19,10 +21,15 @@ from ._chain import PARAMETER_NAMES as PARAMETER_NAMES
 from ._chain import Joint as Joint
 from ._chain import Link as Link
 from ._chain import rotation_rpy as rotation_rpy
+from ._closed_loop import simulate_robot as simulate_robot
 from ._constrained_control import ConstrainedLaw as ConstrainedLaw
 from ._constrained_control import QuinticReference as QuinticReference
 from ._constraint import Constraint as Constraint
 from ._constraint import holonomic_constraint as holonomic_constraint
+from ._controllers import RobotController as RobotController
+from ._controllers import computed_torque as computed_torque
+from ._controllers import craig as craig
+from ._controllers import slotine_li as slotine_li
 from ._dae import ConstrainedPlant as ConstrainedPlant
 from ._dae import simulate_constrained as simulate_constrained
 from ._dynamics import Dynamics as Dynamics
@@ -47,7 +54,10 @@ __all__ = [
     "Link",
     "Manipulator",
     "QuinticReference",
+    "RobotController",
     "bundled_robots",
+    "computed_torque",
+    "craig",
     "dc_motor_plant",
     "flexible_joint_plant",
     "from_urdf",
@@ -56,4 +66,6 @@ __all__ = [
     "parse_robot",
     "rotation_rpy",
     "simulate_constrained",
+    "simulate_robot",
+    "slotine_li",
 ]

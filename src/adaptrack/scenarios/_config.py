@@ -51,6 +51,7 @@ _TOP_KEYS = (
     "description",
     "source",
     "plant",
+    "robot",
     "reference",
     "simulation",
     "design",
@@ -102,6 +103,9 @@ class Scenario:
     sweep
         The ``[sweep]`` table as read (None when absent); ``adaptrack.sweep``
         checks and runs it (``docs/sweeps.md``).
+    robot
+        The :class:`~adaptrack.robots.Manipulator` of a robot scenario (``robot =
+        ...`` in the file; ``plant`` is then its layout), else None.
     """
 
     name: str
@@ -121,12 +125,13 @@ class Scenario:
     path: str | None = None
     quick: bool = False
     stops: tuple[StopSpec, ...] = ()
+    #: the ``[sweep]`` table as read, checked by ``adaptrack.sweep`` (a later layer)
+    sweep: Any = field(default=None, compare=False, repr=False)
+    robot: Any = field(default=None, compare=False, repr=False)
 
     def events(self) -> tuple[Any, ...]:
         """The ``[[stop]]`` tables as ``adaptrack.sim.StopEvent`` objects."""
         return tuple(s.event(self.plant) for s in self.stops)
-    #: the ``[sweep]`` table as read, checked by ``adaptrack.sweep`` (a later layer)
-    sweep: Any = field(default=None, compare=False, repr=False)
 
     @property
     def groups(self) -> tuple[str, ...]:
@@ -280,9 +285,17 @@ def parse_scenario(
     description = top.string("description", "")
     source = top.string("source", "")
 
-    plant_ref = top.string("plant", required=True)
-    plant = plant_file = None
-    if isinstance(plant_ref, str):
+    robot = None
+    if "robot" in data:  # a robot scenario (adaptrack.scenarios._robot_specs)
+        from ._robot_specs import robot_plant
+
+        plant_ref, robot, plant, plant_file = robot_plant(
+            top, Path(base_dir) if base_dir else None, problems
+        )
+    else:
+        plant_ref = top.string("plant", required=True)
+        plant = plant_file = None
+    if "robot" not in data and isinstance(plant_ref, str):
         try:
             plant, plant_file = _load_plant(plant_ref, Path(base_dir) if base_dir else None)
         except AdaptrackError as exc:
@@ -336,6 +349,7 @@ def parse_scenario(
         path=None,
         stops=stops,
         sweep=top.raw("sweep", None),
+        robot=robot,
     )
 
 
