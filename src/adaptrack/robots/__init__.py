@@ -10,7 +10,7 @@ and the DC-motor-driven plant (8.3.1) (:meth:`Manipulator.with_dc_motors`);
 holonomic constraints with the reduced coordinates of §6.4
 (:func:`holonomic_constraint`), the adaptive motion and force law
 (:class:`ConstrainedLaw`) and the DAE simulation with the contact force
-(:func:`simulate_constrained`), rigid or with flexible joints (§7.6).
+(:func:`simulate_constrained`), rigid or with flexible joints (§7.6); and
 the controllers of section 6.2 (:func:`computed_torque`, :func:`craig`,
 :func:`slotine_li`) and their closed loop (:func:`simulate_robot`).
 See ``docs/robots.md``.
