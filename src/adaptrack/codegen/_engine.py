@@ -23,6 +23,10 @@ when it compiles. Each file's text below its :data:`MARKER` line is used.
   numba then calls directly and inlines (~4 s more compilation per design); both
   engines execute the same statements and give the same numbers bit for bit;
 - ``batch.py``: N runs in parallel (``prange``) for both;
+- ``dop853.py``: what DOP853 changes (its 12-stage step, error norm and 7th-order
+  dense output, as ``scipy.integrate.DOP853``); :func:`dop853` makes the DOP853
+  copies of the method-independent functions (``_step``, ``_integrate``, the batch
+  and the entry points), their names mapped by :data:`DOP853_NAMES`;
 - ``compose.py``: the closed loop over the separate kernels (the NumPy backend,
   which executes the same text with identity decorators and ``prange = range``;
   the numba backend generates the same functions with the kernel bodies inlined,
@@ -50,7 +54,22 @@ import ast
 import functools
 from importlib import resources
 
-__all__ = ["BOUND", "MARKER", "STATUS_CODES", "bind", "status_lines", "text"]
+__all__ = [
+    "BOUND",
+    "DOP853_NAMES",
+    "MARKER",
+    "METHODS",
+    "STATUS_CODES",
+    "bind",
+    "dop853",
+    "dop853_loop",
+    "functions",
+    "status_lines",
+    "text",
+]
+
+#: the integration methods of the step loop (``SimOptions(method=...)``)
+METHODS = ("RK45", "DOP853")
 
 #: status codes returned by ``integrate``: the one definition (``adaptrack.sim.Status``
 #: takes its values from here; the step loop's ``ST_*`` constants are made from it)
@@ -62,6 +81,7 @@ STATUS_CODES = {
     "STEP_TOO_SMALL": 4,
     "MAX_STEPS": 5,
     "EVENT": 6,
+    "INTERRUPTED": 7,
 }
 
 #: the line of a template file above which it only imports names for linters
@@ -77,6 +97,7 @@ _FILES = (
     "generic_batch",
     "batch",
     "specialized",
+    "dop853",
 )
 
 
@@ -134,6 +155,89 @@ class _Bind(ast.NodeTransformer):
         if node.id in BOUND:
             return ast.copy_location(ast.Name(id=BOUND[node.id], ctx=node.ctx), node)
         return node
+
+
+def functions(name: str, *names: str) -> str:
+    """The top-level functions ``names`` of template ``name``, as source (comments dropped).
+
+    Examples
+    --------
+    >>> functions("steps", "_spacing").splitlines()[:2]
+    ['@_ijit', 'def _spacing(t):']
+    """
+    tree = ast.parse(text(name))
+    found = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
+    missing = [n for n in names if n not in found]
+    if missing:
+        raise KeyError(f"template {name}.py defines no function {', '.join(missing)}")
+    return "\n\n".join(ast.unparse(found[n]) for n in names) + "\n"
+
+
+#: the names of the RK45 step loop and the DOP853 ones :func:`dop853` puts in their place
+DOP853_NAMES = {
+    "_rk_step": "_rk_step_d8",
+    "_error_norm": "_error_norm_d8",
+    "_fill": "_fill_d8",
+    "_step": "_step_d8",
+    "_integrate": "_integrate_d8",
+    "_run_batch": "_run_batch_d8",
+    "_ERROR_EXPONENT": "_D8_ERROR_EXPONENT",
+    "_RK_ROWS": "_D8_ROWS",
+    "_RK_LAST": "_D8_LAST",
+    "_RK_DENSE": "_D8_DENSE",
+    "_RK_STAGE_EVALS": "_D8_STAGE_EVALS",
+    "_RK_DENSE_EVALS": "_D8_DENSE_EVALS",
+    "_RK_INITIAL_EXPONENT": "_D8_INITIAL_EXPONENT",
+    "scaffold_integrate": "scaffold_integrate_d8",
+    "scaffold_integrate_batch": "scaffold_integrate_batch_d8",
+    "integrate": "integrate_d8",
+    "integrate_batch": "integrate_batch_d8",
+}
+
+
+class _Rename(ast.NodeTransformer):
+    def __init__(self, names: dict[str, str]):
+        self.names = names
+
+    def visit_FunctionDef(self, node: ast.FunctionDef) -> ast.FunctionDef:
+        self.generic_visit(node)
+        node.name = self.names.get(node.name, node.name)
+        return node
+
+    def visit_Name(self, node: ast.Name) -> ast.Name:
+        if node.id in self.names:
+            return ast.copy_location(ast.Name(id=self.names[node.id], ctx=node.ctx), node)
+        return node
+
+
+def dop853(source: str) -> str:
+    r"""``source`` (RK45 step-loop text) with the names of :data:`DOP853_NAMES` mapped.
+
+        The method-independent functions (``_step``, ``_integrate``, the batch, the entry
+        points) call the method's functions by these names, so their copy runs DOP853.
+
+        Parameters
+        ----------
+        source
+            Template text (e.g. :func:`functions` of ``steps``).
+
+        Examples
+        --------
+        >>> print(dop853("def _step(K, n):
+        return _rk_step(K, _RK_ROWS * n)
+    "), end="")
+        def _step_d8(K, n):
+            return _rk_step_d8(K, _D8_ROWS * n)
+    """
+    return ast.unparse(_Rename(DOP853_NAMES).visit(ast.parse(source))) + "\n"
+
+
+def dop853_loop() -> str:
+    """DOP853's step loop: ``dop853.py`` and the DOP853 copies of ``_step``, ``_integrate``.
+
+    Placed after the text of ``steps.py`` (whose shared helpers it calls).
+    """
+    return text("dop853") + dop853(functions("steps", "_step", "_integrate"))
 
 
 def bind(source: str) -> str:

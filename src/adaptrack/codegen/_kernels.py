@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ._engine import METHODS
 from ._printer import CodegenError
 
 __all__ = ["ENGINES", "Integrator", "Kernels"]
@@ -91,6 +92,11 @@ class Kernels:
         The same signatures, the specialized engine: the step loop compiled for this
         design with its functions inlined (~4 s more compilation per design, ~10 %
         faster per run; ``SimOptions(engine="specialized")``).
+    integrate_dop853, integrate_batch_dop853
+        The generic engine's DOP853 step loop (``SimOptions(method="DOP853")``), the
+        signatures of ``integrate`` and ``integrate_batch``; compiled on first use.
+    integrate_dop853_specialized, integrate_batch_dop853_specialized
+        The same, the specialized engine.
 
     Examples
     --------
@@ -135,35 +141,48 @@ class Kernels:
     integrate_specialized: Callable[..., Any] = field(repr=False)
     integrate_batch_specialized: Callable[..., Any] = field(repr=False)
     evaluate_specialized: Callable[..., Any] = field(repr=False)
+    integrate_dop853: Callable[..., Any] = field(repr=False)
+    integrate_batch_dop853: Callable[..., Any] = field(repr=False)
+    integrate_dop853_specialized: Callable[..., Any] = field(repr=False)
+    integrate_batch_dop853_specialized: Callable[..., Any] = field(repr=False)
 
     @property
     def n_closed_loop(self) -> int:
         """Size of the closed-loop state ``X = [x, c]``."""
         return self.n_states + self.n_controller
 
-    def integrator(self, engine: str) -> Integrator:
+    def integrator(self, engine: str, method: str = "RK45") -> Integrator:
         """The integrator of one engine: ``"generic"`` or ``"specialized"``.
 
         Parameters
         ----------
         engine
             One of :data:`ENGINES`.
+        method
+            One of ``METHODS``: ``"RK45"`` (default) or ``"DOP853"``.
 
         Raises
         ------
         CodegenError
-            For another engine name.
+            For another engine or method name.
         """
+        if method not in METHODS:
+            raise CodegenError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        d8 = method == "DOP853"
         if engine == "generic":
             return Integrator(
-                integrate=self.integrate,
-                integrate_batch=self.integrate_batch,
+                integrate=self.integrate_dop853 if d8 else self.integrate,
+                integrate_batch=self.integrate_batch_dop853 if d8 else self.integrate_batch,
                 evaluate=self.evaluate,
             )
         if engine == "specialized":
             return Integrator(
-                integrate=self.integrate_specialized,
-                integrate_batch=self.integrate_batch_specialized,
+                integrate=self.integrate_dop853_specialized if d8 else self.integrate_specialized,
+                integrate_batch=(
+                    self.integrate_batch_dop853_specialized
+                    if d8
+                    else self.integrate_batch_specialized
+                ),
                 evaluate=self.evaluate_specialized,
             )
         raise CodegenError(f"engine must be one of {', '.join(ENGINES)}; got {engine!r}")

@@ -99,6 +99,14 @@ def _module_source(
             fused,
             _engine.text("signals"),
             _engine.bind("".join(_engine.text(n) for n in ("steps", "batch", "specialized"))),
+            # DOP853: its own step loop and entry points (compiled only when used)
+            _engine.bind(
+                _engine.dop853_loop()
+                + _engine.dop853(
+                    _engine.text("batch")
+                    + _engine.functions("specialized", "integrate", "integrate_batch")
+                )
+            ),
         ]
     )
     return source, n_expr, n_sub
@@ -130,6 +138,17 @@ def _support_module(directory: Path, stem: str, text: str, imports: str = "") ->
 def _scaffold_module(directory: Path) -> ModuleType:
     """The step loop and the generic ``integrate``/``evaluate`` (compiled on import)."""
     return _support_module(directory, "scaffold", _engine.text("steps") + _engine.text("generic"))
+
+
+def _scaffold_d8_module(directory: Path) -> ModuleType:
+    """DOP853's step loop and generic ``integrate`` (compiled on import: on first use)."""
+    return _support_module(
+        directory,
+        "scaffold_d8",
+        _engine.text("steps")
+        + _engine.dop853_loop()
+        + _engine.dop853(_engine.functions("generic", "scaffold_integrate")),
+    )
 
 
 @functools.cache
@@ -173,22 +192,51 @@ class _LazyBatch:
     each dispatcher to a function pointer per call, ~30 us) costs nothing that matters.
     """
 
-    def __init__(self, scaffold_name: str, directory: Path, fns: tuple, dims: np.ndarray):
-        self._scaffold_name = scaffold_name
+    def __init__(self, directory: Path, fns: tuple, dims: np.ndarray, method: str = "RK45") -> None:
         self._directory = directory
         self._fns = fns
         self._dims = dims
+        self._method = method
         self.signatures: list = []  # numba-like: empty until the batch kernel is loaded
 
     def __call__(self, *args: Any) -> Any:
-        module = _support_module(
-            self._directory,
-            "batch",
-            _engine.text("batch") + _engine.text("generic_batch"),
-            f"from {self._scaffold_name} import _evaluate_rows, _integrate",
-        )
-        self.signatures = module.scaffold_integrate_batch.signatures
-        return module.scaffold_integrate_batch(*self._fns, self._dims, *args)
+        text = _engine.text("batch") + _engine.text("generic_batch")
+        if self._method == "DOP853":
+            scaffold = _scaffold_d8_module(self._directory)
+            module = _support_module(
+                self._directory,
+                "batch_d8",
+                _engine.dop853(text),
+                f"from {scaffold.__name__} import _evaluate_rows, _integrate_d8",
+            )
+            entry = module.scaffold_integrate_batch_d8
+        else:
+            scaffold = _scaffold_module(self._directory)
+            module = _support_module(
+                self._directory,
+                "batch",
+                text,
+                f"from {scaffold.__name__} import _evaluate_rows, _integrate",
+            )
+            entry = module.scaffold_integrate_batch
+        self.signatures = entry.signatures
+        return entry(*self._fns, self._dims, *args)
+
+
+class _LazyIntegrate:
+    """DOP853's generic ``integrate`` bound to a design; its module imported on first use."""
+
+    def __init__(self, directory: Path, fns: tuple, dims: np.ndarray) -> None:
+        self._directory = directory
+        self._fns = fns
+        self._dims = dims
+        self._call: Any = None
+
+    def __call__(self, *args: Any) -> Any:
+        if self._call is None:
+            module = _scaffold_d8_module(self._directory)
+            self._call = functools.partial(module.scaffold_integrate_d8, *self._fns, self._dims)
+        return self._call(*args)
 
 
 def numba_kernels(
@@ -242,7 +290,11 @@ def numba_kernels(
     dims = dims_of(sizes_of(design, plant, int(module.N_S)))
     funcs["integrate"] = functools.partial(scaffold.scaffold_integrate, *fns, dims)
     funcs["evaluate"] = functools.partial(scaffold.scaffold_evaluate, signals)
-    funcs["integrate_batch"] = _LazyBatch(scaffold.__name__, directory, (*fns, signals), dims)
+    funcs["integrate_batch"] = _LazyBatch(directory, (*fns, signals), dims)
+    funcs["integrate_dop853"] = _LazyIntegrate(directory, fns, dims)
+    funcs["integrate_batch_dop853"] = _LazyBatch(directory, (*fns, signals), dims, "DOP853")
+    funcs["integrate_dop853_specialized"] = module.integrate_d8
+    funcs["integrate_batch_dop853_specialized"] = module.integrate_batch_d8
     meta = {
         "key": key,
         "path": path,

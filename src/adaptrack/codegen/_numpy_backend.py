@@ -106,9 +106,20 @@ def numpy_kernels(
         **made,
     }
     text = "".join(_engine.text(name) for name in _GENERIC)
+    text += _engine.dop853_loop() + _engine.dop853(
+        _engine.functions("generic", "scaffold_integrate")
+        + _engine.text("batch")
+        + _engine.text("generic_batch")
+    )
     specialized = dict(namespace)  # its own namespace: the bound loop reuses the names
     exec(compile(text, "<adaptrack integrator template>", "exec"), namespace)
     bound = _engine.bind("".join(_engine.text(n) for n in ("steps", "batch", "specialized")))
+    bound += _engine.bind(
+        _engine.dop853_loop()
+        + _engine.dop853(
+            _engine.text("batch") + _engine.functions("specialized", "integrate", "integrate_batch")
+        )
+    )
     for name in ("compose", "signals"):
         exec(compile(_engine.text(name), f"<adaptrack {name}>", "exec"), specialized)
     exec(compile(bound, "<adaptrack specialized integrator>", "exec"), specialized)
@@ -122,8 +133,14 @@ def numpy_kernels(
     funcs["integrate_batch"] = functools.partial(
         namespace["scaffold_integrate_batch"], *fns, signals, dims
     )
+    funcs["integrate_dop853"] = functools.partial(namespace["scaffold_integrate_d8"], *fns, dims)
+    funcs["integrate_batch_dop853"] = functools.partial(
+        namespace["scaffold_integrate_batch_d8"], *fns, signals, dims
+    )
     for name in ("integrate", "integrate_batch", "evaluate"):
         funcs[f"{name}_specialized"] = specialized[name]
+    funcs["integrate_dop853_specialized"] = specialized["integrate_d8"]
+    funcs["integrate_batch_dop853_specialized"] = specialized["integrate_batch_d8"]
     meta = {
         "source": "\n".join(lines) + "\n" + text + bound,
         "n_expressions": n_expr,

@@ -3,6 +3,7 @@
 See ``docs/simulation.md``.
 """
 
+from ._interrupt import SimulationInterrupted as SimulationInterrupted
 from ._options import DEFAULT_MEMORY_BUDGET as DEFAULT_MEMORY_BUDGET
 from ._options import SimOptions as SimOptions
 from ._options import SimulationError as SimulationError
@@ -25,6 +26,7 @@ __all__ = [
     "MIN_SPAN",
     "SimOptions",
     "SimulationError",
+    "SimulationInterrupted",
     "SimulationOptionsError",
     "Status",
     "StopEvent",

@@ -18,9 +18,13 @@ if TYPE_CHECKING:
     from ..model import Plant
     from ..synthesis._design import Design
 
-__all__ = ["METHOD", "RunOutput", "trajectory"]
+__all__ = ["METHODS", "RunOutput", "trajectory"]
 
-METHOD = "RK45 (Dormand-Prince 5(4), scipy.integrate.RK45 step control)"
+#: the settings' description of each integration method (``SimOptions.method``)
+METHODS = {
+    "RK45": "RK45 (Dormand-Prince 5(4), scipy.integrate.RK45 step control)",
+    "DOP853": "DOP853 (Dormand-Prince 8(5,3), scipy.integrate.DOP853 step control)",
+}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -102,7 +106,7 @@ def trajectory(
         V = np.empty(nf)
         G = np.empty(nf)
         with np.errstate(all="ignore"):
-            k.integrator(options.engine).evaluate(t, X, p, d, R, Y, E, V, G)
+            k.integrator(options.engine, options.method).evaluate(t, X, p, d, R, Y, E, V, G)
     else:
         R, Y, E, V, G = (a[:nf] for a in run.signals)
     status = Status(int(run.status))
@@ -115,7 +119,7 @@ def trajectory(
     c = X[:, n:]  # views of the run's own output block: no copies of a large batch
     settings = {
         **cached("options", (options,), options.as_dict),
-        "method": METHOD,
+        "method": METHODS[options.method],
         "t_final": setup.t_final,
         "n_eval": int(setup.t_eval.size),
         "x0": tuple(float(v) for v in X0[:n]),

@@ -10,6 +10,7 @@ import numpy as np
 import sympy as sp
 
 from .._errors import AdaptrackError
+from ..codegen._engine import METHODS as _METHODS
 from ..codegen._kernels import ENGINES as _ENGINES
 
 __all__ = ["SimOptions", "SimulationError", "SimulationOptionsError", "StopEvent"]
@@ -137,6 +138,12 @@ class SimOptions:
         of a batch together; default :data:`DEFAULT_MEMORY_BUDGET`, 2 GiB); a
         larger request is refused before it starts, with the estimate. ``math.inf``
         switches the check off.
+    method
+        The integration method of the compiled step loop: ``"RK45"`` (default;
+        Dormand-Prince 5(4), ``scipy.integrate.RK45``'s step control and quartic
+        dense output) or ``"DOP853"`` (Dormand-Prince 8(5,3), ``scipy.integrate.DOP853``'s
+        step control and 7th-order dense output: fewer steps at tight tolerances).
+        Both engines have both (``docs/design-decisions.md`` has the measurements).
 
     Raises
     ------
@@ -163,6 +170,7 @@ class SimOptions:
     engine: str = "generic"
     events: tuple[StopEvent, ...] = ()
     memory_budget: float = DEFAULT_MEMORY_BUDGET
+    method: str = "RK45"
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -224,6 +232,8 @@ class SimOptions:
                     "disturbance must be a SymPy m x 1 matrix in t; "
                     f"got {type(self.disturbance).__name__}"
                 )
+        if not isinstance(self.method, str) or self.method not in _METHODS:
+            problems.append(f"method must be one of {', '.join(_METHODS)}; got {self.method!r}")
         if self.engine not in _ENGINES:
             problems.append(f"engine must be one of {', '.join(_ENGINES)}; got {self.engine!r}")
         events = self.events
@@ -274,4 +284,6 @@ class SimOptions:
             del out["events"]
         if self.memory_budget == DEFAULT_MEMORY_BUDGET:
             del out["memory_budget"]
+        if self.method == "RK45":
+            del out["method"]
         return out

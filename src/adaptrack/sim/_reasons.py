@@ -130,4 +130,6 @@ def stop_reason(
             "probably stiff (high gain: large poles, adaptation gain or P1); lower the gains, "
             "loosen rtol/atol, or sample the control (SimOptions(Ts=...))"
         )
+    if status == Status.INTERRUPTED:
+        return f"interrupted at t = {t_stop:.9g} (Ctrl-C or a progress hook asked the run to stop)"
     return f"the step budget max_steps = {options.max_steps} was used up at t = {t_stop:.9g}"

@@ -24,6 +24,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._assemble import RunOutput, trajectory
+from ._interrupt import (
+    AUX_SIZE,
+    ProgressHook,
+    SimulationInterrupted,
+    check_progress,
+    run_interruptible,
+)
 from ._options import SimOptions, SimulationError
 from ._options import SimulationOptionsError as SimulationOptionsError  # where tests import it
 from ._setup import (
@@ -36,7 +43,7 @@ from ._setup import (
     setup_run,
     vector,
 )
-from ._trajectory import Trajectory
+from ._trajectory import Status, Trajectory
 
 if TYPE_CHECKING:
     from ..model import Plant
@@ -86,6 +93,7 @@ def simulate(
     label: str = "",
     backend: str = "numba",
     cache_dir: str | os.PathLike[str] | None = None,
+    progress: ProgressHook | None = None,
 ) -> Trajectory:
     """Simulate one closed-loop run of ``design`` on ``plant``.
 
@@ -133,6 +141,11 @@ def simulate(
     cache_dir
         Folder of the kernel cache (default ``$ADAPTRACK_CACHE_DIR`` or
         ``~/.cache/adaptrack/kernels``).
+    progress
+        Optional ``progress(fraction)``, called about every 0.1 s while the run is in
+        progress with the share of ``[0, t_final]`` covered (never for a run that
+        ends sooner). When it returns True the run stops with ``Status.INTERRUPTED``
+        and is returned with the data computed so far.
 
     Returns
     -------
@@ -152,6 +165,9 @@ def simulate(
         problem found.
     adaptrack.codegen.CodegenError
         If the design's expressions cannot be compiled.
+    SimulationInterrupted
+        On Ctrl-C (a KeyboardInterrupt): the run stops within a step, and the
+        exception's ``trajectories`` holds it with ``Status.INTERRUPTED``.
 
     Examples
     --------
@@ -169,6 +185,7 @@ def simulate(
     ('OK', 0.3679)
     """
     options = _checked_options(options)
+    check_progress(progress)
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
     problems: list[str] = []
@@ -188,23 +205,18 @@ def simulate(
     X_out = np.full((nt, k.n_closed_loop), np.nan)
     U_out = np.full((nt, k.n_inputs), np.nan)
     X_last = np.empty(k.n_closed_loop)
-    aux = np.zeros(4)
+    aux = np.zeros(AUX_SIZE)
     pv = kernel_array(pv)
     dv = kernel_array(dv)
-    with np.errstate(all="ignore"):
-        status, t_stop, n_filled, nfev, nsteps = k.integrator(options.engine).integrate(
-            0.0,
-            setup.t_final,
-            X0,
-            pv,
-            dv,
-            setup.t_eval,
-            *_scalars(setup, options),
-            X_out,
-            U_out,
-            X_last,
-            aux,
-        )
+    integrate = k.integrator(options.engine, options.method).integrate
+    args = (0.0, setup.t_final, X0, pv, dv, setup.t_eval, *_scalars(setup, options))
+
+    def call() -> Any:
+        with np.errstate(all="ignore"):
+            return integrate(*args, X_out, U_out, X_last, aux)
+
+    result, interrupted = run_interruptible(call, aux, setup.t_final, progress)
+    status, t_stop, n_filled, nfev, nsteps = result
     run = RunOutput(
         label=label,
         X0=X0,
@@ -220,7 +232,10 @@ def simulate(
         nfev=nfev,
         nsteps=nsteps,
     )
-    return trajectory(setup, design, options, backend, run)
+    out = trajectory(setup, design, options, backend, run)
+    if interrupted:
+        raise SimulationInterrupted(f"simulate interrupted: {out.reason}", [out])
+    return out
 
 
 @contextlib.contextmanager
@@ -282,6 +297,7 @@ def simulate_batch(
     labels: Sequence[str] | None = None,
     backend: str = "numba",
     cache_dir: str | os.PathLike[str] | None = None,
+    progress: ProgressHook | None = None,
     **legacy: Any,
 ) -> list[Trajectory]:
     """Simulate N runs of one closed loop in parallel (numba ``prange``), one Trajectory each.
@@ -308,6 +324,10 @@ def simulate_batch(
         (N, len(d)) design constants, or one (default ``design.gain_values``).
     labels
         One label per run (default ``"run <i>"``).
+    progress
+        As in :func:`simulate`, with the share of the batch's work done (the mean
+        over the runs of the share of the span each has covered); True stops every
+        run not yet finished (``Status.INTERRUPTED``).
     **legacy
         The earlier spellings ``x0s``, ``phat0s``, ``c0s``, ``ps``, ``gainss`` of the
         keywords above, still accepted with a ``DeprecationWarning``.
@@ -322,6 +342,9 @@ def simulate_batch(
     SimulationError
         If an argument is invalid (with a shape hint for per-run arrays), the
         per-run arrays disagree about N, or as in :func:`simulate`.
+    SimulationInterrupted
+        On Ctrl-C, with every run in ``trajectories`` (the unfinished ones
+        ``Status.INTERRUPTED``).
 
     Examples
     --------
@@ -360,6 +383,7 @@ def simulate_batch(
         spelled[name] = old
     x0, phat0, c0, p, gains = (per_run[k] for k in ("x0", "phat0", "c0", "p", "gains"))
     options = _checked_options(options)
+    check_progress(progress)
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
     k = setup.kernels
@@ -411,31 +435,20 @@ def simulate_batch(
         Vs = np.empty((N, nt))
         Gs = np.empty((N, nt))
     X_lasts = np.empty((N, k.n_closed_loop))
-    auxs = np.zeros((N, 4))
+    auxs = np.zeros((N, AUX_SIZE))
     infos = np.zeros((N, 4), dtype=np.int64)
     t_stops = np.zeros(N)
-    with np.errstate(all="ignore"):
-        k.integrator(options.engine).integrate_batch(
-            0.0,
-            setup.t_final,
-            X0s,
-            Ps,
-            Ds,
-            setup.t_eval,
-            *_scalars(setup, options),
-            X_outs,
-            U_outs,
-            X_lasts,
-            auxs,
-            infos,
-            t_stops,
-            Rs,
-            Ys,
-            Es,
-            Vs,
-            Gs,
-        )
-    return [
+    integrate_batch = k.integrator(options.engine, options.method).integrate_batch
+    args = (0.0, setup.t_final, X0s, Ps, Ds, setup.t_eval, *_scalars(setup, options))
+
+    def call() -> None:
+        with np.errstate(all="ignore"):
+            integrate_batch(
+                *args, X_outs, U_outs, X_lasts, auxs, infos, t_stops, Rs, Ys, Es, Vs, Gs
+            )
+
+    _, interrupted = run_interruptible(call, auxs, setup.t_final, progress)
+    runs = [
         trajectory(
             setup,
             design,
@@ -460,3 +473,9 @@ def simulate_batch(
         )
         for i in range(N)
     ]
+    if interrupted:
+        stopped = sum(r.status == Status.INTERRUPTED for r in runs)
+        raise SimulationInterrupted(
+            f"simulate_batch interrupted: {stopped} of {N} runs stopped before t_final", runs
+        )
+    return runs

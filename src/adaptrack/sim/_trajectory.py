@@ -53,6 +53,8 @@ class Status(enum.IntEnum):
     MAX_STEPS = STATUS_CODES["MAX_STEPS"]
     #: the state left the model's declared domain, or a user stop event happened
     EVENT = STATUS_CODES["EVENT"]
+    #: the run was stopped from outside (Ctrl-C, or a progress hook asking it to stop)
+    INTERRUPTED = STATUS_CODES["INTERRUPTED"]
 
     def __str__(self) -> str:
         return self.name
@@ -74,6 +76,7 @@ class Status(enum.IntEnum):
             ),
             Status.MAX_STEPS: "raise max_steps or loosen the tolerances",
             Status.EVENT: "the run met a stop event or left the model's domain (see the reason)",
+            Status.INTERRUPTED: "the run was stopped before t_final; run it again to finish it",
         }[self]
 
 

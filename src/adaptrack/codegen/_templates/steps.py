@@ -13,6 +13,7 @@ import numpy as np
 
 from ._provided import (
     ST_EVENT,
+    ST_INTERRUPTED,
     ST_MAX_STEPS,
     ST_NON_FINITE,
     ST_OK,
@@ -98,12 +99,22 @@ _SAFETY = 0.9
 _MIN_FACTOR = 0.2
 _MAX_FACTOR = 10.0
 _ERROR_EXPONENT = -1.0 / 5.0  # -1 / (error estimator order + 1)
+# what _integrate and _step need of the method (DOP853 has its own: dop853.py)
+_RK_ROWS = 7  # rows of K: the six stages and f(t_new, y_new)
+_RK_LAST = 6  # the row of f(t_new, y_new), the next step's K_0
+_RK_DENSE = 4  # columns of the dense output's Q
+_RK_STAGE_EVALS = 6  # rhs evaluations of one step attempt
+_RK_DENSE_EVALS = 0  # rhs evaluations of the dense output of a step with grid points
+_RK_INITIAL_EXPONENT = 1.0 / 5.0  # select_initial_step: 1 / (error estimator order + 1)
 
 # aux[] slots written by integrate (read by adaptrack.sim for the reason line)
 AUX_H = 0  # last step size tried
 AUX_VALUE = 1  # the offending value (state norm, guard, minimum step)
 AUX_PREVIOUS = 2  # guard at the previous accepted step (sign-change test); event index
 AUX_T_OLD = 3  # time of the previous accepted step
+# slots shared with the caller while a run is in progress (used when aux has them):
+AUX_CANCEL = 4  # set non-zero by the caller (another thread): stop with ST_INTERRUPTED
+AUX_T_NOW = 5  # the time reached, written before each step (progress)
 
 
 @_ijit
@@ -171,9 +182,27 @@ def _events(guard, stops, dims, t, y, d, state_bound, guard_min, g_prev, wk, s0,
 
 @_ijit
 def _initial_step(
-    rhs, t0, y0, f0, t_bound, max_step, rtol, atol, p, d, hold, u_held, u_min, u_max, wk, y1, f1
+    rhs,
+    t0,
+    y0,
+    f0,
+    t_bound,
+    max_step,
+    rtol,
+    atol,
+    p,
+    d,
+    hold,
+    u_held,
+    u_min,
+    u_max,
+    wk,
+    y1,
+    f1,
+    exponent,
 ):
-    """scipy.integrate._ivp.common.select_initial_step for order 4 (one rhs evaluation)."""
+    """scipy.integrate._ivp.common.select_initial_step (one rhs evaluation); exponent is
+    1 / (error estimator order + 1)."""
     n = y0.shape[0]
     interval_length = abs(t_bound - t0)
     if interval_length == 0.0:
@@ -205,7 +234,7 @@ def _initial_step(
         h1 = max(1e-6, h0 * 1e-3)
     else:
         dm = d2 if d2 > d1 else d1  # Python's max(d1, d2)
-        h1 = (0.01 / dm) ** (1 / 5)
+        h1 = (0.01 / dm) ** exponent
     h = 100 * h0
     if h1 < h:
         h = h1
@@ -306,6 +335,7 @@ def _error_norm(K, h, y, y_new, rtol, atol):
 
 @_ijit
 def _fill(
+    rhs,
     control,
     N_U,
     j,
@@ -315,8 +345,11 @@ def _fill(
     t_new,
     inclusive,
     y,
+    y_new,
+    y_stage,
     K,
     Q,
+    p,
     hold,
     u_held,
     d,
@@ -330,7 +363,8 @@ def _fill(
 ):
     """Dense output (RK45's quartic, Q = K^T P) on the grid points of [t_old, t_new)
     (or [t_old, t_new] when inclusive); returns the next grid index. xd (n) and
-    ud (N_U) are scratch: the dense state and the input sampled there."""
+    ud (N_U) are scratch: the dense state and the input sampled there. rhs, y_new,
+    y_stage and p are unused (the signature of DOP853's _fill_d8, which needs them)."""
     n = y.shape[0]
     n_eval = t_eval.shape[0]
     if j >= n_eval or t_eval[j] > t_new:
@@ -445,7 +479,7 @@ def _step(
         h = t_new - t
         h_abs = abs(h)
         _rk_step(rhs, t, h, y, K, y_stage, y_new, p, d, hold, u_held, u_min, u_max, wk)
-        counts[C_NFEV] += 6
+        counts[C_NFEV] += _RK_STAGE_EVALS
         counts[C_NATTEMPTS] += 1
         error_norm = _error_norm(K, h, y, y_new, rtol, atol)
         if error_norm < 1.0:
@@ -514,8 +548,8 @@ def _integrate(
     N_U = dims[1]
     N_R = dims[2]
     n = X0.shape[0]
-    K = np.empty(7 * n)  # stage q in K[q n:(q + 1) n]
-    Q = np.empty((n, 4))
+    K = np.empty(_RK_ROWS * n)  # stage q in K[q n:(q + 1) n]
+    Q = np.empty((n, _RK_DENSE))
     y = X0.copy()
     y_new = np.empty(n)
     y_stage = np.empty(n)
@@ -526,8 +560,9 @@ def _integrate(
     counts = np.zeros(3, dtype=np.int64)
     s0 = np.empty(dims[5])
     sv = np.empty(dims[5])
-    for i in range(aux.shape[0]):
+    for i in range(min(aux.shape[0], AUX_CANCEL)):  # not the caller's cancel flag
         aux[i] = 0.0
+    shared = aux.shape[0] > AUX_T_NOW
     for i in range(n):
         X_last[i] = y[i]
     hold = Ts > 0.0
@@ -581,12 +616,19 @@ def _integrate(
             wk,
             y_new,
             y_stage,
+            _RK_INITIAL_EXPONENT,
         )
         counts[C_NFEV] += 1
 
     while True:
         # ---- adaptive steps inside [t, t_end] (never across a sample instant)
         while t < t_end:
+            if shared:
+                # one load and one store per step: the caller's thread reads the time
+                # reached and may ask the run to stop (Ctrl-C, a progress hook)
+                aux[AUX_T_NOW] = t
+                if aux[AUX_CANCEL] != 0.0:
+                    return ST_INTERRUPTED, t, j, counts[C_NFEV], counts[C_NSTEPS]
             status, t_new, h, h_abs = _step(
                 rhs,
                 t,
@@ -620,7 +662,8 @@ def _integrate(
             )
             # grid points of [t_old, t_new); under a hold the point at a sample instant
             # belongs to the next interval (it sees the new sample)
-            j = _fill(
+            j_new = _fill(
+                rhs,
                 control,
                 N_U,
                 j,
@@ -630,8 +673,11 @@ def _integrate(
                 t_new,
                 last or status != ST_OK,
                 y,
+                y_new,
+                y_stage,
                 K,
                 Q,
+                p,
                 hold,
                 u_held,
                 d,
@@ -643,10 +689,13 @@ def _integrate(
                 xd,
                 ud,
             )
+            if j_new > j:
+                counts[C_NFEV] += _RK_DENSE_EVALS
+            j = j_new
             t = t_new
             for i in range(n):
                 y[i] = y_new[i]
-                K[i] = K[6 * n + i]
+                K[i] = K[_RK_LAST * n + i]
                 X_last[i] = y[i]
             aux[AUX_T_OLD] = t_old
             if status != ST_OK:

@@ -1,0 +1,127 @@
+"""Compiled runs that Ctrl-C and a progress hook can stop (:func:`run_interruptible`).
+
+The compiled step loop releases the GIL but never returns to the interpreter, so
+a Ctrl-C arriving while the main thread runs it would be seen only at its end
+(``t_final = 1e12`` never ends). Instead the main thread hands the call to one
+persistent worker thread and waits on it in short slices, where Python delivers
+KeyboardInterrupt. The loop shares two slots of its ``aux`` array with the caller:
+before each step it writes the time reached (``AUX_T_NOW``) and stops with
+``Status.INTERRUPTED`` when ``AUX_CANCEL`` is non-zero, which the waiting thread
+sets on Ctrl-C or when the progress hook returns True. The hand-over costs ~30 us
+per call (one run of Ex 6.3.1: ~1 ms).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from typing import Any
+
+import numpy as np
+
+from ._options import SimulationError
+
+__all__ = [
+    "AUX_SIZE",
+    "ProgressHook",
+    "SimulationInterrupted",
+    "check_progress",
+    "run_interruptible",
+]
+
+# the slots of the step loop's aux array (adaptrack/codegen/_templates/steps.py)
+_AUX_CANCEL, _AUX_T_NOW = 4, 5
+#: length of the aux array a run gets: the reason slots plus the two shared ones
+AUX_SIZE = 6
+#: seconds between two looks at a run in progress (progress hook, Ctrl-C)
+POLL_INTERVAL = 0.1
+
+#: ``progress(fraction) -> bool | None``: called about every POLL_INTERVAL seconds
+ProgressHook = Callable[[float], Any]
+
+_POOL: list[ThreadPoolExecutor] = []
+_POOL_LOCK = threading.Lock()
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a run; ``trajectories`` holds what was computed (``Status.INTERRUPTED``).
+
+    A KeyboardInterrupt, so a script or the command line stops as on any Ctrl-C;
+    catch it to keep the partial runs: one Trajectory for :func:`simulate`, every
+    run of the batch for :func:`simulate_batch` (finished runs keep their status).
+    """
+
+    def __init__(self, message: str, trajectories: list[Any]):
+        super().__init__(message)
+        self.trajectories = trajectories
+
+
+def check_progress(progress: Any) -> None:
+    """Refuse a ``progress`` that is neither None nor callable (one line)."""
+    if progress is not None and not callable(progress):
+        raise SimulationError(
+            "progress must be a callable progress(fraction) -> bool or None (True stops "
+            f"the run); got {type(progress).__name__}"
+        )
+
+
+def _pool() -> ThreadPoolExecutor:
+    with _POOL_LOCK:
+        if not _POOL:
+            _POOL.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="adaptrack-run"))
+        return _POOL[0]
+
+
+def _fraction(aux: np.ndarray, t_final: float) -> float:
+    """Share of [0, t_final] covered, averaged over the runs of a batch."""
+    reached = np.clip(np.atleast_2d(aux)[:, _AUX_T_NOW] / t_final, 0.0, 1.0)
+    return float(np.mean(reached))
+
+
+def run_interruptible(
+    call: Callable[[], Any], aux: np.ndarray, t_final: float, progress: ProgressHook | None
+) -> tuple[Any, bool]:
+    """``call()`` stoppable by Ctrl-C and ``progress``: (its result, whether Ctrl-C stopped it).
+
+    Parameters
+    ----------
+    call
+        The compiled run (it releases the GIL), reading ``aux`` (one run's, or the
+        (N, AUX_SIZE) block of a batch).
+    aux
+        The run's aux array, whose shared slots this thread writes and reads.
+    t_final
+        End of the span (for the progress fraction).
+    progress
+        Called with the fraction done about every :data:`POLL_INTERVAL` seconds
+        (never for a run that ends before); True stops the run.
+
+    Notes
+    -----
+    Outside the main thread (where no KeyboardInterrupt arrives) and without a
+    hook the call runs directly, so threads of a caller's pool do not queue on
+    the one worker.
+    """
+    if progress is None and threading.current_thread() is not threading.main_thread():
+        return call(), False
+    future: Future = _pool().submit(call)
+    interrupted = False
+    try:
+        while True:
+            try:
+                return future.result(POLL_INTERVAL), interrupted
+            except FutureTimeout:
+                pass
+            if progress is not None and not interrupted and progress(_fraction(aux, t_final)):
+                aux[..., _AUX_CANCEL] = 1.0
+    except KeyboardInterrupt:
+        aux[..., _AUX_CANCEL] = 1.0
+        interrupted = True
+    except BaseException:  # the hook failed: stop the run too, then report it
+        aux[..., _AUX_CANCEL] = 1.0
+        raise
+    # the loop stops at its next step: wait for it, so its arrays are complete (a
+    # second Ctrl-C here leaves it to finish on its own)
+    return future.result(), interrupted
