@@ -17,7 +17,6 @@ import numpy as np
 
 from ._provided import _ijit
 
-
 # ---- generated module text below ----
 # ---------------------------------------------------------------------------
 # DOP853: the tableau of scipy.integrate._ivp.dop853_coefficients (Hairer's
