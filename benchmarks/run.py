@@ -32,9 +32,11 @@ Figures (ratios are measured in this process, against baselines run here):
 - the compiled floor (``floor.py``: the same closed loop typed by hand in numba,
   minimal SciPy-identical RK45 / DOP853 loops, final state only), on its problem
   (P1(0) = 10 I): ``floor_rk45_ms``, ``floor_dop853_ms``,
-  ``batch_floor_runs_per_second`` (DOP853, prange); ``ratio_to_floor`` is
-  adaptrack's best single run on that problem (with its 1001-point output grid)
-  over ``floor_dop853_ms``; ``batch_ratio_to_floor`` the floor's batch rate over
+  ``batch_floor_runs_per_second`` (DOP853, prange); adaptrack on that problem with
+  either engine and method (``floor_problem_<engine>[_dop853]_ms``, the batch
+  ``floor_problem_batch[_dop853]_runs_per_second``); ``ratio_to_floor`` is
+  adaptrack's best single run on that problem (either method, with its 1001-point
+  output grid) over ``floor_dop853_ms``; ``batch_ratio_to_floor`` the floor's batch rate over
   adaptrack's on that problem; ``batch_thread_scaling`` adaptrack's batch rate
   on all threads over one thread.
 
@@ -253,22 +255,25 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
     )
     ref, x0 = sinusoid(1.0, 8.0), (0.0,) * 4
     best_ms, traj = None, None
-    for engine in ("specialized", "generic"):
-        options = SimOptions(rtol=RTOL, atol=ATOL, engine=engine)
+    for method in ("RK45", "DOP853"):
+        for engine in ("specialized", "generic"):
+            options = SimOptions(rtol=RTOL, atol=ATOL, engine=engine, method=method)
 
-        def one(options=options):
-            return simulate(
-                design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0, options=options
-            )
+            def one(options=options):
+                return simulate(
+                    design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0, options=options
+                )
 
-        one()
-        seconds, run = best(one, max(5 * repeats, 10))
-        figures[f"floor_problem_{engine}_ms"] = seconds * 1e3
-        if best_ms is None or seconds * 1e3 < best_ms:
-            best_ms, traj = seconds * 1e3, run
+            one()
+            seconds, run = best(one, max(5 * repeats, 10))
+            suffix = "" if method == "RK45" else "_dop853"
+            figures[f"floor_problem_{engine}{suffix}_ms"] = seconds * 1e3
+            figures[f"floor_problem{suffix}_nfev"] = run.nfev
+            if best_ms is None or seconds * 1e3 < best_ms:
+                best_ms, traj = seconds * 1e3, run
     z_floor, nfev_floor, _, _ = floor.run("rk45")
     figures.update(
-        floor_problem_nfev=traj.nfev,
+        floor_problem_best_method=traj.settings["method"].split()[0],
         floor_rk45_nfev=nfev_floor,
         ratio_to_floor=best_ms / figures["floor_dop853_ms"],
         max_abs_x_difference_vs_floor_rk45=float(np.abs(traj.x[-1] - z_floor[:4]).max()),
@@ -276,7 +281,7 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
     phat0s = floor.random_phat0s(batch)
     options = SimOptions(rtol=RTOL, atol=ATOL)
 
-    def many():
+    def many(options=options):
         return simulate_batch(
             design,
             reference=ref,
@@ -295,8 +300,12 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
         one_thread_s, _ = best(many, 1)
     finally:
         numba.set_num_threads(threads)
+    d8 = SimOptions(rtol=RTOL, atol=ATOL, method="DOP853")
+    many(d8)
+    d8_s, _ = best(lambda: many(d8), 2)
     figures.update(
         floor_problem_batch_runs_per_second=batch / batch_s,
+        floor_problem_batch_dop853_runs_per_second=batch / d8_s,
         batch_ratio_to_floor=figures["batch_floor_runs_per_second"] / (batch / batch_s),
         batch_thread_scaling=one_thread_s / batch_s,
     )

@@ -22,7 +22,9 @@ when it compiles. Each file's text below its :data:`MARKER` line is used.
   parameters bound to the design module's own functions (:func:`bind`), which
   numba then calls directly and inlines (~4 s more compilation per design); both
   engines execute the same statements and give the same numbers bit for bit;
-- ``batch.py``: N runs in parallel (``prange``) for both;
+- ``batch.py``: N runs in parallel (``prange``) for both; ``final.py``,
+  ``generic_final.py``: the same keeping only final states and metrics computed
+  in the threads (``output="final"`` of ``adaptrack.sim``);
 - ``dop853.py``: what DOP853 changes (its 12-stage step, error norm and 7th-order
   dense output, as ``scipy.integrate.DOP853``); :func:`dop853` makes the DOP853
   copies of the method-independent functions (``_step``, ``_integrate``, the batch
@@ -63,6 +65,7 @@ __all__ = [
     "bind",
     "dop853",
     "dop853_loop",
+    "dop853_specialized",
     "functions",
     "status_lines",
     "text",
@@ -98,6 +101,8 @@ _FILES = (
     "batch",
     "specialized",
     "dop853",
+    "final",
+    "generic_final",
 )
 
 
@@ -181,6 +186,9 @@ DOP853_NAMES = {
     "_step": "_step_d8",
     "_integrate": "_integrate_d8",
     "_run_batch": "_run_batch_d8",
+    "_run_batch_final": "_run_batch_final_d8",
+    "scaffold_integrate_batch_final": "scaffold_integrate_batch_final_d8",
+    "integrate_batch_final": "integrate_batch_final_d8",
     "_ERROR_EXPONENT": "_D8_ERROR_EXPONENT",
     "_RK_ROWS": "_D8_ROWS",
     "_RK_LAST": "_D8_LAST",
@@ -213,21 +221,19 @@ class _Rename(ast.NodeTransformer):
 def dop853(source: str) -> str:
     r"""``source`` (RK45 step-loop text) with the names of :data:`DOP853_NAMES` mapped.
 
-        The method-independent functions (``_step``, ``_integrate``, the batch, the entry
-        points) call the method's functions by these names, so their copy runs DOP853.
+    The method-independent functions (``_step``, ``_integrate``, the batch, the entry
+    points) call the method's functions by these names, so their copy runs DOP853.
 
-        Parameters
-        ----------
-        source
-            Template text (e.g. :func:`functions` of ``steps``).
+    Parameters
+    ----------
+    source
+        Template text (e.g. :func:`functions` of ``steps``).
 
-        Examples
-        --------
-        >>> print(dop853("def _step(K, n):
-        return _rk_step(K, _RK_ROWS * n)
-    "), end="")
-        def _step_d8(K, n):
-            return _rk_step_d8(K, _D8_ROWS * n)
+    Examples
+    --------
+    >>> print(dop853("def _step(K, n):\n    return _rk_step(K, _RK_ROWS * n)\n"), end="")
+    def _step_d8(K, n):
+        return _rk_step_d8(K, _D8_ROWS * n)
     """
     return ast.unparse(_Rename(DOP853_NAMES).visit(ast.parse(source))) + "\n"
 
@@ -238,6 +244,16 @@ def dop853_loop() -> str:
     Placed after the text of ``steps.py`` (whose shared helpers it calls).
     """
     return text("dop853") + dop853(functions("steps", "_step", "_integrate"))
+
+
+def dop853_specialized() -> str:
+    """The DOP853 part of a design module's specialized engine (before :func:`bind`):
+    the step loop, the batches and the entry points, after the RK45 text."""
+    return dop853_loop() + dop853(
+        text("batch")
+        + functions("final", "_run_batch_final")
+        + functions("specialized", "integrate", "integrate_batch", "integrate_batch_final")
+    )
 
 
 def bind(source: str) -> str:

@@ -29,6 +29,9 @@ class Integrator:
     integrate_batch
         The same with per-run leading dimensions, plus ``infos, t_stops, Rs, Ys, Es,
         Vs, Gs`` (N runs in parallel, their signals evaluated in the threads).
+    integrate_batch_final
+        The final-state batch: as ``integrate_batch`` with one grid block per thread,
+        plus ``tail_fraction, scratch, Ms`` (the runs' metrics).
     evaluate
         ``evaluate(t, X, p, d, R, Y, E, V, G)``: the signals on a grid.
 
@@ -54,6 +57,7 @@ class Integrator:
     integrate: Callable[..., Any] = field(repr=False)
     integrate_batch: Callable[..., Any] = field(repr=False)
     evaluate: Callable[..., Any] = field(repr=False)
+    integrate_batch_final: Callable[..., Any] = field(repr=False)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,6 +101,11 @@ class Kernels:
         signatures of ``integrate`` and ``integrate_batch``; compiled on first use.
     integrate_dop853_specialized, integrate_batch_dop853_specialized
         The same, the specialized engine.
+    integrate_batch_final, integrate_batch_final_dop853
+    integrate_batch_final_specialized, integrate_batch_final_dop853_specialized
+        The batches of final states and metrics (``SimOptions(output="final")``), per
+        method and engine: ``integrate_batch``'s arguments with one grid block per
+        thread, plus ``tail_fraction, scratch, Ms`` (``_templates/final.py``).
 
     Examples
     --------
@@ -145,6 +154,10 @@ class Kernels:
     integrate_batch_dop853: Callable[..., Any] = field(repr=False)
     integrate_dop853_specialized: Callable[..., Any] = field(repr=False)
     integrate_batch_dop853_specialized: Callable[..., Any] = field(repr=False)
+    integrate_batch_final: Callable[..., Any] = field(repr=False)
+    integrate_batch_final_dop853: Callable[..., Any] = field(repr=False)
+    integrate_batch_final_specialized: Callable[..., Any] = field(repr=False)
+    integrate_batch_final_dop853_specialized: Callable[..., Any] = field(repr=False)
 
     @property
     def n_closed_loop(self) -> int:
@@ -174,6 +187,9 @@ class Kernels:
                 integrate=self.integrate_dop853 if d8 else self.integrate,
                 integrate_batch=self.integrate_batch_dop853 if d8 else self.integrate_batch,
                 evaluate=self.evaluate,
+                integrate_batch_final=(
+                    self.integrate_batch_final_dop853 if d8 else self.integrate_batch_final
+                ),
             )
         if engine == "specialized":
             return Integrator(
@@ -184,5 +200,10 @@ class Kernels:
                     else self.integrate_batch_specialized
                 ),
                 evaluate=self.evaluate_specialized,
+                integrate_batch_final=(
+                    self.integrate_batch_final_dop853_specialized
+                    if d8
+                    else self.integrate_batch_final_specialized
+                ),
             )
         raise CodegenError(f"engine must be one of {', '.join(ENGINES)}; got {engine!r}")

@@ -98,15 +98,11 @@ def _module_source(
             "\n\n".join(bodies),
             fused,
             _engine.text("signals"),
-            _engine.bind("".join(_engine.text(n) for n in ("steps", "batch", "specialized"))),
-            # DOP853: its own step loop and entry points (compiled only when used)
             _engine.bind(
-                _engine.dop853_loop()
-                + _engine.dop853(
-                    _engine.text("batch")
-                    + _engine.functions("specialized", "integrate", "integrate_batch")
-                )
+                "".join(_engine.text(n) for n in ("steps", "batch", "final", "specialized"))
             ),
+            # DOP853: its own step loop and entry points (compiled only when used)
+            _engine.bind(_engine.dop853_specialized()),
         ]
     )
     return source, n_expr, n_sub
@@ -192,33 +188,37 @@ class _LazyBatch:
     each dispatcher to a function pointer per call, ~30 us) costs nothing that matters.
     """
 
-    def __init__(self, directory: Path, fns: tuple, dims: np.ndarray, method: str = "RK45") -> None:
+    def __init__(
+        self,
+        directory: Path,
+        fns: tuple,
+        dims: np.ndarray,
+        method: str = "RK45",
+        final: bool = False,
+    ) -> None:
         self._directory = directory
         self._fns = fns
         self._dims = dims
         self._method = method
+        self._final = final
         self.signatures: list = []  # numba-like: empty until the batch kernel is loaded
 
     def __call__(self, *args: Any) -> Any:
-        text = _engine.text("batch") + _engine.text("generic_batch")
+        if self._final:  # final states and metrics only
+            stem, text = "batch_final", _engine.text("final") + _engine.text("generic_final")
+            entry_name = "scaffold_integrate_batch_final"
+        else:
+            stem, text = "batch", _engine.text("batch") + _engine.text("generic_batch")
+            entry_name = "scaffold_integrate_batch"
         if self._method == "DOP853":
             scaffold = _scaffold_d8_module(self._directory)
-            module = _support_module(
-                self._directory,
-                "batch_d8",
-                _engine.dop853(text),
-                f"from {scaffold.__name__} import _evaluate_rows, _integrate_d8",
-            )
-            entry = module.scaffold_integrate_batch_d8
+            text, stem, entry_name = _engine.dop853(text), stem + "_d8", entry_name + "_d8"
+            imports = f"from {scaffold.__name__} import _evaluate_rows, _integrate_d8"
         else:
             scaffold = _scaffold_module(self._directory)
-            module = _support_module(
-                self._directory,
-                "batch",
-                text,
-                f"from {scaffold.__name__} import _evaluate_rows, _integrate",
-            )
-            entry = module.scaffold_integrate_batch
+            imports = f"from {scaffold.__name__} import _evaluate_rows, _integrate"
+        module = _support_module(self._directory, stem, text, imports)
+        entry = getattr(module, entry_name)
         self.signatures = entry.signatures
         return entry(*self._fns, self._dims, *args)
 
@@ -295,6 +295,12 @@ def numba_kernels(
     funcs["integrate_batch_dop853"] = _LazyBatch(directory, (*fns, signals), dims, "DOP853")
     funcs["integrate_dop853_specialized"] = module.integrate_d8
     funcs["integrate_batch_dop853_specialized"] = module.integrate_batch_d8
+    funcs["integrate_batch_final"] = _LazyBatch(directory, (*fns, signals), dims, final=True)
+    funcs["integrate_batch_final_dop853"] = _LazyBatch(
+        directory, (*fns, signals), dims, "DOP853", final=True
+    )
+    funcs["integrate_batch_final_specialized"] = module.integrate_batch_final
+    funcs["integrate_batch_final_dop853_specialized"] = module.integrate_batch_final_d8
     meta = {
         "key": key,
         "path": path,

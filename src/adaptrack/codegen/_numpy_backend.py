@@ -29,6 +29,7 @@ _SIGNATURE_NAMES = (
     "INTEGRATE_SIG",
     "EVALUATE_SIG",
     "BATCH_SIG",
+    "BATCH_FINAL_SIG",
 )
 # the template files of the generic engine (over the closed loop of compose and signals)
 _GENERIC = ("compose", "signals", "steps", "generic", "batch", "generic_batch")
@@ -106,20 +107,20 @@ def numpy_kernels(
         **made,
     }
     text = "".join(_engine.text(name) for name in _GENERIC)
+    text += _engine.text("final") + _engine.text("generic_final")
     text += _engine.dop853_loop() + _engine.dop853(
         _engine.functions("generic", "scaffold_integrate")
         + _engine.text("batch")
         + _engine.text("generic_batch")
+        + _engine.functions("final", "_run_batch_final")
+        + _engine.text("generic_final")
     )
     specialized = dict(namespace)  # its own namespace: the bound loop reuses the names
     exec(compile(text, "<adaptrack integrator template>", "exec"), namespace)
-    bound = _engine.bind("".join(_engine.text(n) for n in ("steps", "batch", "specialized")))
-    bound += _engine.bind(
-        _engine.dop853_loop()
-        + _engine.dop853(
-            _engine.text("batch") + _engine.functions("specialized", "integrate", "integrate_batch")
-        )
+    bound = _engine.bind(
+        "".join(_engine.text(n) for n in ("steps", "batch", "final", "specialized"))
     )
+    bound += _engine.bind(_engine.dop853_specialized())
     for name in ("compose", "signals"):
         exec(compile(_engine.text(name), f"<adaptrack {name}>", "exec"), specialized)
     exec(compile(bound, "<adaptrack specialized integrator>", "exec"), specialized)
@@ -141,6 +142,14 @@ def numpy_kernels(
         funcs[f"{name}_specialized"] = specialized[name]
     funcs["integrate_dop853_specialized"] = specialized["integrate_d8"]
     funcs["integrate_batch_dop853_specialized"] = specialized["integrate_batch_d8"]
+    funcs["integrate_batch_final"] = functools.partial(
+        namespace["scaffold_integrate_batch_final"], *fns, signals, dims
+    )
+    funcs["integrate_batch_final_dop853"] = functools.partial(
+        namespace["scaffold_integrate_batch_final_d8"], *fns, signals, dims
+    )
+    funcs["integrate_batch_final_specialized"] = specialized["integrate_batch_final"]
+    funcs["integrate_batch_final_dop853_specialized"] = specialized["integrate_batch_final_d8"]
     meta = {
         "source": "\n".join(lines) + "\n" + text + bound,
         "n_expressions": n_expr,

@@ -3,6 +3,7 @@
 See ``docs/simulation.md``.
 """
 
+from ._final import RunSummary as RunSummary
 from ._interrupt import SimulationInterrupted as SimulationInterrupted
 from ._options import DEFAULT_MEMORY_BUDGET as DEFAULT_MEMORY_BUDGET
 from ._options import SimOptions as SimOptions
@@ -24,6 +25,7 @@ __all__ = [
     "DEFAULT_MEMORY_BUDGET",
     "MAX_GRID_POINTS",
     "MIN_SPAN",
+    "RunSummary",
     "SimOptions",
     "SimulationError",
     "SimulationInterrupted",

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from ..model import Plant
     from ..synthesis._design import Design
 
-__all__ = ["METHODS", "RunOutput", "trajectory"]
+__all__ = ["METHODS", "RunOutput", "labels_of", "trajectory"]
 
 #: the settings' description of each integration method (``SimOptions.method``)
 METHODS = {
@@ -57,7 +57,7 @@ def _names(symbols: Sequence[sp.Symbol]) -> tuple[str, ...]:
     return tuple(str(s) for s in symbols)
 
 
-def _labels(design: Design, plant: Plant) -> dict[str, Any]:
+def labels_of(design: Design, plant: Plant) -> dict[str, Any]:
     """The names a Trajectory carries (str of SymPy symbols: ~0.2 ms), once per design/plant."""
 
     def build() -> dict[str, Any]:
@@ -113,7 +113,7 @@ def trajectory(
     t_stop = float(run.t_stop)
     if status == Status.OK and nf:
         t_stop = float(t[-1])
-    names = _labels(design, plant)
+    names = labels_of(design, plant)
     positions = names["positions"]
     lo, hi = design.estimate_slice
     c = X[:, n:]  # views of the run's own output block: no copies of a large batch

@@ -17,6 +17,10 @@ __all__ = ["SimOptions", "SimulationError", "SimulationOptionsError", "StopEvent
 
 _EPS = np.finfo(float).eps
 
+#: what a run returns (``SimOptions.output``): its Trajectory on the grid, or its final
+#: state and in-loop metrics (a ``RunSummary``)
+OUTPUTS = ("grid", "final")
+
 #: default of ``SimOptions.memory_budget``: the output arrays of one call (2 GiB)
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3
 
@@ -144,6 +148,13 @@ class SimOptions:
         dense output) or ``"DOP853"`` (Dormand-Prince 8(5,3), ``scipy.integrate.DOP853``'s
         step control and 7th-order dense output: fewer steps at tight tolerances).
         Both engines have both (``docs/design-decisions.md`` has the measurements).
+    output
+        What a run returns: ``"grid"`` (default), a :class:`Trajectory` on the output
+        grid; ``"final"``, a ``RunSummary``: the final state, status and reason, and
+        the metrics of the run on the same grid (RMS and max of e1 over the run and
+        the tail window, IAE, ISE, control effort, max |u|, min |guard|, the Lyapunov
+        rise) computed inside the compiled loop, with no per-run arrays (for sweeps:
+        ``simulate_batch`` only: N runs then hold one grid per thread, not N).
 
     Raises
     ------
@@ -171,6 +182,7 @@ class SimOptions:
     events: tuple[StopEvent, ...] = ()
     memory_budget: float = DEFAULT_MEMORY_BUDGET
     method: str = "RK45"
+    output: str = "grid"
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -234,6 +246,8 @@ class SimOptions:
                 )
         if not isinstance(self.method, str) or self.method not in _METHODS:
             problems.append(f"method must be one of {', '.join(_METHODS)}; got {self.method!r}")
+        if self.output not in OUTPUTS:
+            problems.append(f"output must be one of {', '.join(OUTPUTS)}; got {self.output!r}")
         if self.engine not in _ENGINES:
             problems.append(f"engine must be one of {', '.join(_ENGINES)}; got {self.engine!r}")
         events = self.events
@@ -286,4 +300,6 @@ class SimOptions:
             del out["memory_budget"]
         if self.method == "RK45":
             del out["method"]
+        if self.output == "grid":
+            del out["output"]
         return out

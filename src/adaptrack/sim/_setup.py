@@ -35,6 +35,7 @@ __all__ = [
     "initial_state",
     "kernel_array",
     "output_grid",
+    "scalars",
     "setup_run",
     "vector",
 ]
@@ -404,6 +405,22 @@ def setup_run(
         reference_text=ref_text,
         stop_names=stop_names,
         n_domain=n_domain,
+    )
+
+
+def scalars(setup: RunSetup, options: SimOptions) -> tuple:
+    """The step loop's scalar arguments after ``t_eval``: rtol ... max_steps."""
+    return (
+        float(options.rtol),
+        setup.atol,
+        float(options.max_step),
+        setup.first_step,
+        float(options.Ts),
+        setup.u_min,
+        setup.u_max,
+        float(options.state_bound),
+        float(options.guard_min),
+        int(options.max_steps),
     )
 
 

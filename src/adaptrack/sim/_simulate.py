@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._assemble import RunOutput, trajectory
+from ._final import RunSummary, run_final
 from ._interrupt import (
     AUX_SIZE,
     ProgressHook,
@@ -34,12 +35,12 @@ from ._interrupt import (
 from ._options import SimOptions, SimulationError
 from ._options import SimulationOptionsError as SimulationOptionsError  # where tests import it
 from ._setup import (
-    RunSetup,
     by_symbol,
     check_initial_states,
     check_memory,
     initial_state,
     kernel_array,
+    scalars,
     setup_run,
     vector,
 )
@@ -53,21 +54,6 @@ __all__ = ["simulate", "simulate_batch"]
 
 #: the earlier keywords of simulate_batch and the names shared with simulate since
 _PLURALS = {"x0s": "x0", "phat0s": "phat0", "c0s": "c0", "ps": "p", "gainss": "gains"}
-
-
-def _scalars(setup: RunSetup, options: SimOptions) -> tuple:
-    return (
-        float(options.rtol),
-        setup.atol,
-        float(options.max_step),
-        setup.first_step,
-        float(options.Ts),
-        setup.u_min,
-        setup.u_max,
-        float(options.state_bound),
-        float(options.guard_min),
-        int(options.max_steps),
-    )
 
 
 def _checked_options(options: Any) -> SimOptions:
@@ -186,6 +172,11 @@ def simulate(
     """
     options = _checked_options(options)
     check_progress(progress)
+    if options.output != "grid":
+        raise SimulationError(
+            f"simulate returns a Trajectory on the grid; SimOptions(output={options.output!r}) "
+            "is for simulate_batch (one run: a batch of one)"
+        )
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
     problems: list[str] = []
@@ -209,7 +200,7 @@ def simulate(
     pv = kernel_array(pv)
     dv = kernel_array(dv)
     integrate = k.integrator(options.engine, options.method).integrate
-    args = (0.0, setup.t_final, X0, pv, dv, setup.t_eval, *_scalars(setup, options))
+    args = (0.0, setup.t_final, X0, pv, dv, setup.t_eval, *scalars(setup, options))
 
     def call() -> Any:
         with np.errstate(all="ignore"):
@@ -299,7 +290,7 @@ def simulate_batch(
     cache_dir: str | os.PathLike[str] | None = None,
     progress: ProgressHook | None = None,
     **legacy: Any,
-) -> list[Trajectory]:
+) -> list[Trajectory] | list[RunSummary]:
     """Simulate N runs of one closed loop in parallel (numba ``prange``), one Trajectory each.
 
     Each run has its own initial state, true parameters and gains and takes
@@ -334,8 +325,9 @@ def simulate_batch(
 
     Returns
     -------
-    list of Trajectory
-        In the order of the runs.
+    list of Trajectory or list of RunSummary
+        In the order of the runs; RunSummary objects (final states and metrics
+        computed in the threads, no per-run arrays) with ``SimOptions(output="final")``.
 
     Raises
     ------
@@ -421,8 +413,20 @@ def simulate_batch(
     Ds = full(ds)
     if labels is not None and len(labels) != N:
         raise SimulationError(f"labels has {len(labels)} entries for {N} runs")
-    check_memory(setup, N, options)
     check_initial_states(setup, X0s)
+    if options.output == "final":
+        names = list(labels) if labels is not None else [f"run {i}" for i in range(N)]
+        summaries, interrupted = run_final(
+            setup, design, options, backend, X0s, Ps, Ds, names, progress
+        )
+        if interrupted:
+            stopped = sum(r.status == Status.INTERRUPTED for r in summaries)
+            raise SimulationInterrupted(
+                f"simulate_batch interrupted: {stopped} of {N} runs stopped before t_final",
+                summaries,
+            )
+        return summaries
+    check_memory(setup, N, options)
     nt = setup.t_eval.size
     # np.empty: the kernel writes every row a run reaches (only those are read), and
     # the pages are first touched by the worker threads, not here
@@ -439,7 +443,7 @@ def simulate_batch(
     infos = np.zeros((N, 4), dtype=np.int64)
     t_stops = np.zeros(N)
     integrate_batch = k.integrator(options.engine, options.method).integrate_batch
-    args = (0.0, setup.t_final, X0s, Ps, Ds, setup.t_eval, *_scalars(setup, options))
+    args = (0.0, setup.t_final, X0s, Ps, Ds, setup.t_eval, *scalars(setup, options))
 
     def call() -> None:
         with np.errstate(all="ignore"):

@@ -8,6 +8,7 @@ functions and size tuple, which numba then calls directly and inlines.
 
 from ._provided import _jit, control, dims, guard, rhs, signals, stops
 from .batch import _run_batch
+from .final import _run_batch_final
 from .steps import _evaluate_rows, _integrate
 
 
@@ -39,6 +40,20 @@ def integrate_batch(
         rhs, control, guard, stops, signals, dims, t0, t_final, X0s, ps, ds, t_eval, rtol, atol,
         max_step, first_step, Ts, u_min, u_max, state_bound, guard_min, max_steps, X_outs,
         U_outs, X_lasts, auxs, infos, t_stops, Rs, Ys, Es, Vs, Gs,
+    )  # fmt: skip
+
+
+@_jit
+def integrate_batch_final(
+    t0, t_final, X0s, ps, ds, t_eval, rtol, atol, max_step, first_step, Ts, u_min, u_max,
+    state_bound, guard_min, max_steps, X_outs, U_outs, X_lasts, auxs, infos, t_stops, Rs, Ys,
+    Es, Vs, Gs, tail_fraction, scratch, Ms,
+):  # fmt: skip
+    """Runs i = 0..N-1, final state and metrics only (see _run_batch_final)."""
+    _run_batch_final(
+        rhs, control, guard, stops, signals, dims, t0, t_final, X0s, ps, ds, t_eval, rtol, atol,
+        max_step, first_step, Ts, u_min, u_max, state_bound, guard_min, max_steps, X_outs,
+        U_outs, X_lasts, auxs, infos, t_stops, Rs, Ys, Es, Vs, Gs, tail_fraction, scratch, Ms,
     )  # fmt: skip
 
 
