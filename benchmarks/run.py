@@ -33,12 +33,14 @@ Figures (ratios are measured in this process, against baselines run here):
   minimal SciPy-identical RK45 / DOP853 loops, final state only), on its problem
   (P1(0) = 10 I): ``floor_rk45_ms``, ``floor_dop853_ms``,
   ``batch_floor_runs_per_second`` (DOP853, prange); adaptrack on that problem with
-  either engine and method (``floor_problem_<engine>[_dop853]_ms``, the batch
-  ``floor_problem_batch[_dop853]_runs_per_second``); ``ratio_to_floor`` is
+  either engine and method (``floor_problem_<engine>[_dop853]_ms``), and its batch
+  with grid output, with ``output="final"`` (final states and in-loop metrics) and
+  with ``output="final"`` under DOP853 (``floor_problem_batch[_final[_dop853]]_
+  runs_per_second`` and ``..._thread_scaling``); ``ratio_to_floor`` is
   adaptrack's best single run on that problem (either method, with its 1001-point
   output grid) over ``floor_dop853_ms``; ``batch_ratio_to_floor`` the floor's batch rate over
-  adaptrack's on that problem; ``batch_thread_scaling`` adaptrack's batch rate
-  on all threads over one thread.
+  adaptrack's best batch mode on that problem; ``batch_thread_scaling`` that mode's
+  rate on all threads over one thread.
 
 Absolute times drift with machine load; the ratios, measured back to back in one
 process, much less. Needs ``pip install -e '.[bench]'`` (python-control).
@@ -292,22 +294,30 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
             options=options,
         )
 
-    many()
     threads = numba.get_num_threads()
-    batch_s, _ = best(many, 2)
-    numba.set_num_threads(1)
-    try:
-        one_thread_s, _ = best(many, 1)
-    finally:
-        numba.set_num_threads(threads)
-    d8 = SimOptions(rtol=RTOL, atol=ATOL, method="DOP853")
-    many(d8)
-    d8_s, _ = best(lambda: many(d8), 2)
+    rates = {}
+    # grid output (RK45, the default), and final states with in-loop metrics, both methods
+    for key, opts in (
+        ("batch", options),
+        ("batch_final", SimOptions(rtol=RTOL, atol=ATOL, output="final")),
+        ("batch_final_dop853", SimOptions(rtol=RTOL, atol=ATOL, output="final", method="DOP853")),
+    ):
+        many(opts)
+        all_s, _ = best(lambda opts=opts: many(opts), 2)
+        numba.set_num_threads(1)
+        try:
+            one_s, _ = best(lambda opts=opts: many(opts), 1)
+        finally:
+            numba.set_num_threads(threads)
+        rates[key] = batch / all_s
+        figures[f"floor_problem_{key}_runs_per_second"] = batch / all_s
+        figures[f"floor_problem_{key}_thread_scaling"] = one_s / all_s
+    top = max(rates, key=rates.__getitem__)
+    batch_s = batch / rates[top]
     figures.update(
-        floor_problem_batch_runs_per_second=batch / batch_s,
-        floor_problem_batch_dop853_runs_per_second=batch / d8_s,
-        batch_ratio_to_floor=figures["batch_floor_runs_per_second"] / (batch / batch_s),
-        batch_thread_scaling=one_thread_s / batch_s,
+        floor_problem_batch_best_mode=top,
+        batch_ratio_to_floor=figures["batch_floor_runs_per_second"] / rates[top],
+        batch_thread_scaling=figures[f"floor_problem_{top}_thread_scaling"],
     )
     log(
         f"floor: RK45 {figures['floor_rk45_ms']:.2f} ms, DOP853 {figures['floor_dop853_ms']:.2f}"
