@@ -96,3 +96,17 @@ def test_simulate_refuses_final_output_and_names_the_batch():
 def test_an_unknown_output_is_refused():
     with pytest.raises(SimulationError, match="output must be one of grid, final"):
         SimOptions(output="stride")
+
+
+def test_batch_frame_tabulates_summaries_with_their_metrics():
+    from adaptrack.sim import batch_frame
+
+    design, ref = scalar_adaptive()
+    kw = dict(reference=ref, t_final=2.0, x0=[1.0], phat0=[[0.0], [0.5]], backend="numpy")
+    final = simulate_batch(design, options=SimOptions(output="final"), **kw)
+    frame = batch_frame(final)
+    assert list(frame["label"]) == ["run 0", "run 1"] and list(frame["status"]) == ["OK"] * 2
+    for i, summary in enumerate(final):
+        assert frame.loc[i, "x (final)"] == summary.x[0]
+        assert frame.loc[i, "phat:p (final)"] == summary.phat[0]
+        assert frame.loc[i, "rms_e1"] == summary.metrics["rms_e1"]

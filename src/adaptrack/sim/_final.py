@@ -71,6 +71,9 @@ class RunSummary:
         Solver work.
     settings : dict
         The options, the method and the run's x0, phat0, p and gains.
+    state_names, parameter_names : tuple of str
+        The names of the entries of ``x`` and of the true parameters (``phat``'s, when
+        as many).
 
     Examples
     --------
@@ -90,6 +93,8 @@ class RunSummary:
     nfev: int
     nsteps: int
     settings: dict[str, Any] = field(repr=False)
+    state_names: tuple[str, ...] = ()
+    parameter_names: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -215,6 +220,8 @@ def run_final(
                 nfev=int(infos[i, 2]),
                 nsteps=int(infos[i, 3]),
                 settings=settings,
+                state_names=tuple(names["states"]),
+                parameter_names=tuple(names["parameters"]),
             )
         )
     return out, interrupted

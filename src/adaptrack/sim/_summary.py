@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._final import METRIC_NAMES, RunSummary
 from ._trajectory import Trajectory, TrajectoryError
 
 if TYPE_CHECKING:
@@ -72,13 +73,39 @@ def _columns(run: Trajectory) -> dict[str, Any]:
     return row
 
 
-def batch_frame(runs: Sequence[Trajectory]) -> pd.DataFrame:
+def _summary_columns(run: RunSummary) -> dict[str, Any]:
+    row: dict[str, Any] = {
+        "label": run.label,
+        "status": run.status.name,
+        "reason": run.reason,
+        "t_stop": float(run.t_stop),
+        "complete": bool(run.ok),
+        "nsteps": int(run.nsteps),
+        "nfev": int(run.nfev),
+    }
+    q = run.phat.shape[0]
+    phat_names = (
+        tuple(f"phat:{n}" for n in run.parameter_names)
+        if len(run.parameter_names) == q
+        else tuple(f"phat{i}" for i in range(q))
+    )
+    for names, values in ((run.state_names, run.x), (phat_names, run.phat)):
+        for name, v in zip(names, values, strict=True):
+            row[f"{name} (final)"] = float(v)
+    for name in METRIC_NAMES:
+        value = run.metrics[name]
+        row[name] = np.nan if value is None else value
+    return row
+
+
+def batch_frame(runs: Sequence[Trajectory] | Sequence[RunSummary]) -> pd.DataFrame:
     """One row per run: label, status, reason, t_stop, complete, steps, final values.
 
     Parameters
     ----------
     runs
-        Runs of one closed loop, e.g. the result of ``simulate_batch``.
+        Runs of one closed loop, e.g. the result of ``simulate_batch``: Trajectories,
+        or the RunSummary objects of ``SimOptions(output="final")``.
 
     Returns
     -------
@@ -86,7 +113,9 @@ def batch_frame(runs: Sequence[Trajectory]) -> pd.DataFrame:
         Columns ``label``, ``status`` (the name), ``reason``, ``t_stop``,
         ``complete`` (the run reached t_final), ``nsteps``, ``nfev``, then
         ``"<name> (final)"`` for every plant state, estimate and output at the last
-        grid point the run reached (NaN if it kept none).
+        grid point the run reached (NaN if it kept none). For RunSummary objects:
+        the final plant states and estimates, then one column per in-loop metric
+        (``rms_e1`` ... ``lyapunov_rise``, NaN where undefined).
 
     Raises
     ------
@@ -110,7 +139,10 @@ def batch_frame(runs: Sequence[Trajectory]) -> pd.DataFrame:
     """
     import pandas as pd
 
-    return pd.DataFrame([_columns(r) for r in _checked(runs)])
+    items: list[Any] = list(runs)
+    if items and all(isinstance(r, RunSummary) for r in items):
+        return pd.DataFrame([_summary_columns(r) for r in items])
+    return pd.DataFrame([_columns(r) for r in _checked(items)])
 
 
 def batch_dataset(runs: Sequence[Trajectory]) -> xr.Dataset:
