@@ -202,3 +202,24 @@ def test_cli_run_interrupted_by_sigint_exits_130_with_one_line_and_no_folder(tmp
     assert lines[-1].startswith("adaptrack: interrupted") and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())
     assert not list(tmp_path.glob(".adaptrack-partial*")) and not list(out.parent.glob("*partial*"))
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="fork is POSIX")
+def test_a_forked_child_runs_after_its_parent_did():
+    # the parent's worker thread does not exist in a child forked after a run: the child
+    # must start its own instead of waiting on the parent's
+    import multiprocessing
+
+    design, kw = _loop()
+    kw = {**kw, "t_final": 1.0, "t_eval": None}
+    parent = simulate(design, x0=[1.0, 0.0], backend="numpy", **kw)
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(1) as pool:
+        result = pool.apply_async(_child_final_x, (kw,))
+        child_x = result.get(timeout=120)
+    np.testing.assert_array_equal(child_x, parent.x[-1])
+
+
+def _child_final_x(kw):
+    design, _ = _loop()
+    return simulate(design, x0=[1.0, 0.0], backend="numpy", **kw).x[-1]

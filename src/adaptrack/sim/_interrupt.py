@@ -13,6 +13,7 @@ per call (one run of Ex 6.3.1: ~1 ms).
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -41,7 +42,9 @@ POLL_INTERVAL = 0.1
 #: ``progress(fraction) -> bool | None``: called about every POLL_INTERVAL seconds
 ProgressHook = Callable[[float], Any]
 
-_POOL: list[ThreadPoolExecutor] = []
+# the worker, by process id: a child forked after a run inherits the executor but not its
+# thread, and would wait forever on work submitted to it
+_POOL: dict[int, ThreadPoolExecutor] = {}
 _POOL_LOCK = threading.Lock()
 
 
@@ -68,10 +71,16 @@ def check_progress(progress: Any) -> None:
 
 
 def _pool() -> ThreadPoolExecutor:
-    with _POOL_LOCK:
-        if not _POOL:
-            _POOL.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="adaptrack-run"))
-        return _POOL[0]
+    pid = os.getpid()
+    pool = _POOL.get(pid)
+    if pool is None:
+        with _POOL_LOCK:
+            pool = _POOL.get(pid)
+            if pool is None:
+                _POOL.clear()
+                pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="adaptrack-run")
+                _POOL[pid] = pool
+    return pool
 
 
 def _fraction(aux: np.ndarray, t_final: float) -> float:
