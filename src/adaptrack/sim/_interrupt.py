@@ -34,8 +34,10 @@ __all__ = [
 
 # the slots of the step loop's aux array (adaptrack/codegen/_templates/steps.py)
 _AUX_CANCEL, _AUX_T_NOW = 4, 5
-#: length of the aux array a run gets: the reason slots plus the two shared ones
-AUX_SIZE = 6
+#: length of the aux array a run gets: the reason slots, the two shared ones, and padding
+#: to 64 bytes (the loop writes its row at every step; a batch's rows then do not share
+#: cache lines between threads)
+AUX_SIZE = 8
 #: seconds between two looks at a run in progress (progress hook, Ctrl-C)
 POLL_INTERVAL = 0.1
 

@@ -122,15 +122,17 @@ def _run_batch_final(
     max_step, first_step, Ts, u_min, u_max, state_bound, guard_min, max_steps, X_outs, U_outs,
     X_lasts, auxs, infos, t_stops, Rs, Ys, Es, Vs, Gs, tail_fraction, scratch, Ms,
 ):  # fmt: skip
-    """Runs i = 0..N-1 on W = X_outs.shape[0] threads, run i in block w = i mod W.
+    """Runs i = 0..N-1 on W = X_outs.shape[0] threads, thread w the w-th contiguous share.
 
     As _run_batch, but X_outs, U_outs, Rs, Ys, Es, Vs, Gs and scratch (W, 2, n_t) have
-    one block per thread, reused run after run; Ms[i] gets run i's metrics.
+    one block per thread, reused run after run; Ms[i] gets run i's metrics. Contiguous
+    shares (numba's static schedule), not every W-th run: the loop writes X_lasts[i]
+    and auxs[i] at every step, and rows of neighbouring runs share cache lines.
     """
     W = X_outs.shape[0]
     N = X0s.shape[0]
     for w in prange(W):
-        for i in range(w, N, W):
+        for i in range(w * N // W, (w + 1) * N // W):
             status, t_stop, n_filled, nfev, nsteps = _integrate(
                 rhs, control, guard, stops, dims, t0, t_final, X0s[i], ps[i], ds[i], t_eval,
                 rtol, atol, max_step, first_step, Ts, u_min, u_max, state_bound, guard_min,
