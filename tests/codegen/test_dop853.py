@@ -121,7 +121,7 @@ def test_batch_equals_the_loop_of_single_runs():
         _same(run, simulate(design, x0=[1.0], phat0=phat0s[i], **kw))
 
 
-@pytest.mark.slow  # compiles DOP853's specialized loop and batch for a design (~1 min)
+@pytest.mark.slow  # compiles the specialized loop and batches for a design (a few minutes)
 def test_engines_agree_bit_for_bit():
     design, ref = scalar_adaptive()
     kw = dict(reference=ref, t_final=3.0, cache_dir=cache_dir())
@@ -133,6 +133,21 @@ def test_engines_agree_bit_for_bit():
         runs[engine].append(simulate(design, x0=[1.0], phat0=[-0.5], options=options, **kw))
     for a, b in zip(runs["generic"], runs["specialized"], strict=True):
         _same(a, b)
+    # and the final-state batches of both methods
+    for method in ("RK45", D8):
+        finals = [
+            simulate_batch(
+                design,
+                x0=[1.0],
+                phat0=phat0s,
+                options=SimOptions(engine=engine, method=method, output="final"),
+                **kw,
+            )
+            for engine in ("generic", "specialized")
+        ]
+        for a, b in zip(*finals, strict=True):
+            assert a.nfev == b.nfev and a.metrics == b.metrics
+            np.testing.assert_array_equal(a.x, b.x)
 
 
 def test_numpy_backend_runs_the_same_dop853():
