@@ -32,11 +32,15 @@ Figures (ratios are measured in this process, against baselines run here):
 - the compiled floor (``floor.py``: the same closed loop typed by hand in numba,
   minimal SciPy-identical RK45 / DOP853 loops, final state only), on its problem
   (P1(0) = 10 I): ``floor_rk45_ms``, ``floor_dop853_ms``,
-  ``batch_floor_runs_per_second`` (DOP853, prange); ``ratio_to_floor`` is
-  adaptrack's best single run on that problem (with its 1001-point output grid)
-  over ``floor_dop853_ms``; ``batch_ratio_to_floor`` the floor's batch rate over
-  adaptrack's on that problem; ``batch_thread_scaling`` adaptrack's batch rate
-  on all threads over one thread.
+  ``batch_floor_runs_per_second`` (DOP853, prange); adaptrack on that problem with
+  either engine and method (``floor_problem_<engine>[_dop853]_ms``), and its batch
+  with grid output, with ``output="final"`` (final states and in-loop metrics) and
+  with ``output="final"`` under DOP853 (``floor_problem_batch[_final[_dop853]]_
+  runs_per_second`` and ``..._thread_scaling``); ``ratio_to_floor`` is
+  adaptrack's best single run on that problem (either method, with its 1001-point
+  output grid) over ``floor_dop853_ms``; ``batch_ratio_to_floor`` the floor's batch rate over
+  adaptrack's best batch mode on that problem; ``batch_thread_scaling`` that mode's
+  rate on all threads over one thread.
 
 Absolute times drift with machine load; the ratios, measured back to back in one
 process, much less. Needs ``pip install -e '.[bench]'`` (python-control).
@@ -253,22 +257,25 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
     )
     ref, x0 = sinusoid(1.0, 8.0), (0.0,) * 4
     best_ms, traj = None, None
-    for engine in ("specialized", "generic"):
-        options = SimOptions(rtol=RTOL, atol=ATOL, engine=engine)
+    for method in ("RK45", "DOP853"):
+        for engine in ("specialized", "generic"):
+            options = SimOptions(rtol=RTOL, atol=ATOL, engine=engine, method=method)
 
-        def one(options=options):
-            return simulate(
-                design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0, options=options
-            )
+            def one(options=options):
+                return simulate(
+                    design, reference=ref, t_final=T_FINAL, t_eval=T_EVAL, x0=x0, options=options
+                )
 
-        one()
-        seconds, run = best(one, max(5 * repeats, 10))
-        figures[f"floor_problem_{engine}_ms"] = seconds * 1e3
-        if best_ms is None or seconds * 1e3 < best_ms:
-            best_ms, traj = seconds * 1e3, run
+            one()
+            seconds, run = best(one, max(5 * repeats, 10))
+            suffix = "" if method == "RK45" else "_dop853"
+            figures[f"floor_problem_{engine}{suffix}_ms"] = seconds * 1e3
+            figures[f"floor_problem{suffix}_nfev"] = run.nfev
+            if best_ms is None or seconds * 1e3 < best_ms:
+                best_ms, traj = seconds * 1e3, run
     z_floor, nfev_floor, _, _ = floor.run("rk45")
     figures.update(
-        floor_problem_nfev=traj.nfev,
+        floor_problem_best_method=traj.settings["method"].split()[0],
         floor_rk45_nfev=nfev_floor,
         ratio_to_floor=best_ms / figures["floor_dop853_ms"],
         max_abs_x_difference_vs_floor_rk45=float(np.abs(traj.x[-1] - z_floor[:4]).max()),
@@ -276,7 +283,7 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
     phat0s = floor.random_phat0s(batch)
     options = SimOptions(rtol=RTOL, atol=ATOL)
 
-    def many():
+    def many(options=options):
         return simulate_batch(
             design,
             reference=ref,
@@ -287,18 +294,30 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
             options=options,
         )
 
-    many()
     threads = numba.get_num_threads()
-    batch_s, _ = best(many, 2)
-    numba.set_num_threads(1)
-    try:
-        one_thread_s, _ = best(many, 1)
-    finally:
-        numba.set_num_threads(threads)
+    rates = {}
+    # grid output (RK45, the default), and final states with in-loop metrics, both methods
+    for key, opts in (
+        ("batch", options),
+        ("batch_final", SimOptions(rtol=RTOL, atol=ATOL, output="final")),
+        ("batch_final_dop853", SimOptions(rtol=RTOL, atol=ATOL, output="final", method="DOP853")),
+    ):
+        many(opts)
+        all_s, _ = best(lambda opts=opts: many(opts), 2)
+        numba.set_num_threads(1)
+        try:
+            one_s, _ = best(lambda opts=opts: many(opts), 1)
+        finally:
+            numba.set_num_threads(threads)
+        rates[key] = batch / all_s
+        figures[f"floor_problem_{key}_runs_per_second"] = batch / all_s
+        figures[f"floor_problem_{key}_thread_scaling"] = one_s / all_s
+    top = max(rates, key=rates.__getitem__)
+    batch_s = batch / rates[top]
     figures.update(
-        floor_problem_batch_runs_per_second=batch / batch_s,
-        batch_ratio_to_floor=figures["batch_floor_runs_per_second"] / (batch / batch_s),
-        batch_thread_scaling=one_thread_s / batch_s,
+        floor_problem_batch_best_mode=top,
+        batch_ratio_to_floor=figures["batch_floor_runs_per_second"] / rates[top],
+        batch_thread_scaling=figures[f"floor_problem_{top}_thread_scaling"],
     )
     log(
         f"floor: RK45 {figures['floor_rk45_ms']:.2f} ms, DOP853 {figures['floor_dop853_ms']:.2f}"

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ._engine import METHODS
 from ._printer import CodegenError
 
 __all__ = ["ENGINES", "Integrator", "Kernels"]
@@ -28,6 +29,9 @@ class Integrator:
     integrate_batch
         The same with per-run leading dimensions, plus ``infos, t_stops, Rs, Ys, Es,
         Vs, Gs`` (N runs in parallel, their signals evaluated in the threads).
+    integrate_batch_final
+        The final-state batch: as ``integrate_batch`` with one grid block per thread,
+        plus ``tail_fraction, scratch, Ms`` (the runs' metrics).
     evaluate
         ``evaluate(t, X, p, d, R, Y, E, V, G)``: the signals on a grid.
 
@@ -53,6 +57,7 @@ class Integrator:
     integrate: Callable[..., Any] = field(repr=False)
     integrate_batch: Callable[..., Any] = field(repr=False)
     evaluate: Callable[..., Any] = field(repr=False)
+    integrate_batch_final: Callable[..., Any] = field(repr=False)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,6 +96,16 @@ class Kernels:
         The same signatures, the specialized engine: the step loop compiled for this
         design with its functions inlined (~4 s more compilation per design, ~10 %
         faster per run; ``SimOptions(engine="specialized")``).
+    integrate_dop853, integrate_batch_dop853
+        The generic engine's DOP853 step loop (``SimOptions(method="DOP853")``), the
+        signatures of ``integrate`` and ``integrate_batch``; compiled on first use.
+    integrate_dop853_specialized, integrate_batch_dop853_specialized
+        The same, the specialized engine.
+    integrate_batch_final, integrate_batch_final_dop853
+    integrate_batch_final_specialized, integrate_batch_final_dop853_specialized
+        The batches of final states and metrics (``SimOptions(output="final")``), per
+        method and engine: ``integrate_batch``'s arguments with one grid block per
+        thread, plus ``tail_fraction, scratch, Ms`` (``_templates/final.py``).
 
     Examples
     --------
@@ -135,35 +150,60 @@ class Kernels:
     integrate_specialized: Callable[..., Any] = field(repr=False)
     integrate_batch_specialized: Callable[..., Any] = field(repr=False)
     evaluate_specialized: Callable[..., Any] = field(repr=False)
+    integrate_dop853: Callable[..., Any] = field(repr=False)
+    integrate_batch_dop853: Callable[..., Any] = field(repr=False)
+    integrate_dop853_specialized: Callable[..., Any] = field(repr=False)
+    integrate_batch_dop853_specialized: Callable[..., Any] = field(repr=False)
+    integrate_batch_final: Callable[..., Any] = field(repr=False)
+    integrate_batch_final_dop853: Callable[..., Any] = field(repr=False)
+    integrate_batch_final_specialized: Callable[..., Any] = field(repr=False)
+    integrate_batch_final_dop853_specialized: Callable[..., Any] = field(repr=False)
 
     @property
     def n_closed_loop(self) -> int:
         """Size of the closed-loop state ``X = [x, c]``."""
         return self.n_states + self.n_controller
 
-    def integrator(self, engine: str) -> Integrator:
+    def integrator(self, engine: str, method: str = "RK45") -> Integrator:
         """The integrator of one engine: ``"generic"`` or ``"specialized"``.
 
         Parameters
         ----------
         engine
             One of :data:`ENGINES`.
+        method
+            One of ``METHODS``: ``"RK45"`` (default) or ``"DOP853"``.
 
         Raises
         ------
         CodegenError
-            For another engine name.
+            For another engine or method name.
         """
+        if method not in METHODS:
+            raise CodegenError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        d8 = method == "DOP853"
         if engine == "generic":
             return Integrator(
-                integrate=self.integrate,
-                integrate_batch=self.integrate_batch,
+                integrate=self.integrate_dop853 if d8 else self.integrate,
+                integrate_batch=self.integrate_batch_dop853 if d8 else self.integrate_batch,
                 evaluate=self.evaluate,
+                integrate_batch_final=(
+                    self.integrate_batch_final_dop853 if d8 else self.integrate_batch_final
+                ),
             )
         if engine == "specialized":
             return Integrator(
-                integrate=self.integrate_specialized,
-                integrate_batch=self.integrate_batch_specialized,
+                integrate=self.integrate_dop853_specialized if d8 else self.integrate_specialized,
+                integrate_batch=(
+                    self.integrate_batch_dop853_specialized
+                    if d8
+                    else self.integrate_batch_specialized
+                ),
                 evaluate=self.evaluate_specialized,
+                integrate_batch_final=(
+                    self.integrate_batch_final_dop853_specialized
+                    if d8
+                    else self.integrate_batch_final_specialized
+                ),
             )
         raise CodegenError(f"engine must be one of {', '.join(ENGINES)}; got {engine!r}")

@@ -98,7 +98,11 @@ def _module_source(
             "\n\n".join(bodies),
             fused,
             _engine.text("signals"),
-            _engine.bind("".join(_engine.text(n) for n in ("steps", "batch", "specialized"))),
+            _engine.bind(
+                "".join(_engine.text(n) for n in ("steps", "batch", "final", "specialized"))
+            ),
+            # DOP853: its own step loop and entry points (compiled only when used)
+            _engine.bind(_engine.dop853_specialized()),
         ]
     )
     return source, n_expr, n_sub
@@ -130,6 +134,17 @@ def _support_module(directory: Path, stem: str, text: str, imports: str = "") ->
 def _scaffold_module(directory: Path) -> ModuleType:
     """The step loop and the generic ``integrate``/``evaluate`` (compiled on import)."""
     return _support_module(directory, "scaffold", _engine.text("steps") + _engine.text("generic"))
+
+
+def _scaffold_d8_module(directory: Path) -> ModuleType:
+    """DOP853's step loop and generic ``integrate`` (compiled on import: on first use)."""
+    return _support_module(
+        directory,
+        "scaffold_d8",
+        _engine.text("steps")
+        + _engine.dop853_loop()
+        + _engine.dop853(_engine.functions("generic", "scaffold_integrate")),
+    )
 
 
 @functools.cache
@@ -173,22 +188,55 @@ class _LazyBatch:
     each dispatcher to a function pointer per call, ~30 us) costs nothing that matters.
     """
 
-    def __init__(self, scaffold_name: str, directory: Path, fns: tuple, dims: np.ndarray):
-        self._scaffold_name = scaffold_name
+    def __init__(
+        self,
+        directory: Path,
+        fns: tuple,
+        dims: np.ndarray,
+        method: str = "RK45",
+        final: bool = False,
+    ) -> None:
         self._directory = directory
         self._fns = fns
         self._dims = dims
+        self._method = method
+        self._final = final
         self.signatures: list = []  # numba-like: empty until the batch kernel is loaded
 
     def __call__(self, *args: Any) -> Any:
-        module = _support_module(
-            self._directory,
-            "batch",
-            _engine.text("batch") + _engine.text("generic_batch"),
-            f"from {self._scaffold_name} import _evaluate_rows, _integrate",
-        )
-        self.signatures = module.scaffold_integrate_batch.signatures
-        return module.scaffold_integrate_batch(*self._fns, self._dims, *args)
+        if self._final:  # final states and metrics only
+            stem, text = "batch_final", _engine.text("final") + _engine.text("generic_final")
+            entry_name = "scaffold_integrate_batch_final"
+        else:
+            stem, text = "batch", _engine.text("batch") + _engine.text("generic_batch")
+            entry_name = "scaffold_integrate_batch"
+        if self._method == "DOP853":
+            scaffold = _scaffold_d8_module(self._directory)
+            text, stem, entry_name = _engine.dop853(text), stem + "_d8", entry_name + "_d8"
+            imports = f"from {scaffold.__name__} import _evaluate_rows, _integrate_d8"
+        else:
+            scaffold = _scaffold_module(self._directory)
+            imports = f"from {scaffold.__name__} import _evaluate_rows, _integrate"
+        module = _support_module(self._directory, stem, text, imports)
+        entry = getattr(module, entry_name)
+        self.signatures = entry.signatures
+        return entry(*self._fns, self._dims, *args)
+
+
+class _LazyIntegrate:
+    """DOP853's generic ``integrate`` bound to a design; its module imported on first use."""
+
+    def __init__(self, directory: Path, fns: tuple, dims: np.ndarray) -> None:
+        self._directory = directory
+        self._fns = fns
+        self._dims = dims
+        self._call: Any = None
+
+    def __call__(self, *args: Any) -> Any:
+        if self._call is None:
+            module = _scaffold_d8_module(self._directory)
+            self._call = functools.partial(module.scaffold_integrate_d8, *self._fns, self._dims)
+        return self._call(*args)
 
 
 def numba_kernels(
@@ -242,7 +290,17 @@ def numba_kernels(
     dims = dims_of(sizes_of(design, plant, int(module.N_S)))
     funcs["integrate"] = functools.partial(scaffold.scaffold_integrate, *fns, dims)
     funcs["evaluate"] = functools.partial(scaffold.scaffold_evaluate, signals)
-    funcs["integrate_batch"] = _LazyBatch(scaffold.__name__, directory, (*fns, signals), dims)
+    funcs["integrate_batch"] = _LazyBatch(directory, (*fns, signals), dims)
+    funcs["integrate_dop853"] = _LazyIntegrate(directory, fns, dims)
+    funcs["integrate_batch_dop853"] = _LazyBatch(directory, (*fns, signals), dims, "DOP853")
+    funcs["integrate_dop853_specialized"] = module.integrate_d8
+    funcs["integrate_batch_dop853_specialized"] = module.integrate_batch_d8
+    funcs["integrate_batch_final"] = _LazyBatch(directory, (*fns, signals), dims, final=True)
+    funcs["integrate_batch_final_dop853"] = _LazyBatch(
+        directory, (*fns, signals), dims, "DOP853", final=True
+    )
+    funcs["integrate_batch_final_specialized"] = module.integrate_batch_final
+    funcs["integrate_batch_final_dop853_specialized"] = module.integrate_batch_final_d8
     meta = {
         "key": key,
         "path": path,

@@ -3,6 +3,8 @@
 See ``docs/simulation.md``.
 """
 
+from ._final import RunSummary as RunSummary
+from ._interrupt import SimulationInterrupted as SimulationInterrupted
 from ._noise import MeasurementNoise as MeasurementNoise
 from ._options import DEFAULT_MEMORY_BUDGET as DEFAULT_MEMORY_BUDGET
 from ._options import SimOptions as SimOptions
@@ -25,8 +27,10 @@ __all__ = [
     "MAX_GRID_POINTS",
     "MIN_SPAN",
     "MeasurementNoise",
+    "RunSummary",
     "SimOptions",
     "SimulationError",
+    "SimulationInterrupted",
     "SimulationOptionsError",
     "Status",
     "StopEvent",

@@ -10,14 +10,19 @@ import numpy as np
 import sympy as sp
 
 from .._errors import AdaptrackError
+from ..codegen._engine import METHODS as _METHODS
 from ..codegen._kernels import ENGINES as _ENGINES
 
 __all__ = ["SimOptions", "SimulationError", "SimulationOptionsError", "StopEvent"]
 
 _EPS = np.finfo(float).eps
 
-#: the values of ``SimOptions.method``: automatic, explicit, the implicit methods
-METHODS = ("auto", "RK45", "Radau", "BDF")
+#: the values of ``SimOptions.method``: automatic, the compiled explicit methods
+#: (``adaptrack.codegen``), the implicit methods (SciPy, ``_stiff.py``)
+METHODS = ("auto", *_METHODS, "Radau", "BDF")
+#: what a run returns (``SimOptions.output``): its Trajectory on the grid, or its final
+#: state and in-loop metrics (a ``RunSummary``)
+OUTPUTS = ("grid", "final")
 
 #: default of ``SimOptions.memory_budget``: the output arrays of one call (2 GiB)
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3
@@ -135,12 +140,6 @@ class SimOptions:
         and a reason naming the event when one's expression crosses zero. The
         plant's declared domain (``plant.domain``: ``(label, g)`` pairs meaning
         ``g(x) > 0``) is watched the same way, without being listed here.
-    method
-        The integration method: ``"auto"`` (default: the explicit Dormand-Prince
-        engines, except a full-order loop with mu below ``STIFF_MU`` = 1e-5, which runs
-        on ``"Radau"``), ``"RK45"`` (always explicit), or an implicit method for stiff
-        loops, ``"Radau"`` or ``"BDF"`` (SciPy's, over the compiled kernels with a
-        symbolic Jacobian; continuous control only; ``docs/robustness.md``).
     memory_budget
         Largest estimated size in bytes of the output arrays of one call (all runs
         of a batch together; default :data:`DEFAULT_MEMORY_BUDGET`, 2 GiB); a
@@ -156,6 +155,23 @@ class SimOptions:
         model files' safe parser), for example ``{"p1": "2 + 0.5*sin(t)"}``. The simulated
         plant (and the Lyapunov function's true p) use p(t); the run's ``p`` still gives
         the parameters that do not drift.
+    method
+        The integration method: ``"auto"`` (default: the compiled ``"RK45"``, or
+        ``"Radau"`` for a full-order loop whose mu is below ``STIFF_MU`` = 1e-5,
+        ``docs/robustness.md``); ``"RK45"`` (Dormand-Prince 5(4),
+        ``scipy.integrate.RK45``'s step control and quartic dense output) or
+        ``"DOP853"`` (Dormand-Prince 8(5,3), ``scipy.integrate.DOP853``'s step control
+        and 7th-order dense output: fewer steps at tight tolerances), both compiled in
+        both engines (``docs/design-decisions.md`` has the measurements); or the
+        implicit ``"Radau"`` / ``"BDF"`` (SciPy's solvers over the compiled kernels,
+        for stiff loops; not with ``Ts > 0``).
+    output
+        What a run returns: ``"grid"`` (default), a :class:`Trajectory` on the output
+        grid; ``"final"``, a ``RunSummary``: the final state, status and reason, and
+        the metrics of the run on the same grid (RMS and max of e1 over the run and
+        the tail window, IAE, ISE, control effort, max |u|, min |guard|, the Lyapunov
+        rise) computed inside the compiled loop, with no per-run arrays (for sweeps:
+        ``simulate_batch`` only: N runs then hold one grid per thread, not N).
 
     Raises
     ------
@@ -185,6 +201,12 @@ class SimOptions:
     noise: Any = None
     parameter_drift: Any = None
     method: str = "auto"
+    output: str = "grid"
+
+    @property
+    def explicit_method(self) -> str:
+        """The compiled method a run on the explicit engines uses (``"auto"``: RK45)."""
+        return "RK45" if self.method == "auto" else self.method
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -246,6 +268,8 @@ class SimOptions:
                     "disturbance must be a SymPy m x 1 matrix in t; "
                     f"got {type(self.disturbance).__name__}"
                 )
+        if self.output not in OUTPUTS:
+            problems.append(f"output must be one of {', '.join(OUTPUTS)}; got {self.output!r}")
         if self.engine not in _ENGINES:
             problems.append(f"engine must be one of {', '.join(_ENGINES)}; got {self.engine!r}")
         events = self.events
@@ -273,7 +297,7 @@ class SimOptions:
 
         check_noise(self.noise, problems)
         drift = check_drift(self.parameter_drift, problems)
-        if self.method not in METHODS:
+        if not isinstance(self.method, str) or self.method not in METHODS:
             problems.append(f"method must be one of {', '.join(METHODS)}; got {self.method!r}")
         if problems:
             raise SimulationOptionsError("invalid SimOptions: " + "; ".join(problems))
@@ -312,4 +336,6 @@ class SimOptions:
             out["parameter_drift"] = {k: str(v) for k, v in self.parameter_drift}
         if self.method == "auto":
             del out["method"]
+        if self.output == "grid":
+            del out["output"]
         return out

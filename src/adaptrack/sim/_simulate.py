@@ -24,21 +24,29 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._assemble import RunOutput, trajectory
+from ._final import RunSummary, run_final
 from ._fullorder import mu_of
+from ._interrupt import (
+    AUX_SIZE,
+    ProgressHook,
+    SimulationInterrupted,
+    check_progress,
+    run_interruptible,
+)
 from ._options import SimOptions, SimulationError
 from ._options import SimulationOptionsError as SimulationOptionsError  # where tests import it
 from ._setup import (
-    RunSetup,
     by_symbol,
     check_initial_states,
     check_memory,
     initial_state,
     kernel_array,
+    scalars,
     setup_run,
     vector,
 )
 from ._stiff import integrate_stiff, stiff_method, stiff_trajectory
-from ._trajectory import Trajectory
+from ._trajectory import Status, Trajectory
 
 if TYPE_CHECKING:
     from ..model import Plant
@@ -48,21 +56,6 @@ __all__ = ["simulate", "simulate_batch"]
 
 #: the earlier keywords of simulate_batch and the names shared with simulate since
 _PLURALS = {"x0s": "x0", "phat0s": "phat0", "c0s": "c0", "ps": "p", "gainss": "gains"}
-
-
-def _scalars(setup: RunSetup, options: SimOptions) -> tuple:
-    return (
-        float(options.rtol),
-        setup.atol,
-        float(options.max_step),
-        setup.first_step,
-        float(options.Ts),
-        setup.u_min,
-        setup.u_max,
-        float(options.state_bound),
-        float(options.guard_min),
-        int(options.max_steps),
-    )
 
 
 def _checked_options(options: Any) -> SimOptions:
@@ -90,6 +83,7 @@ def simulate(
     cache_dir: str | os.PathLike[str] | None = None,
     z0: Sequence[float] | np.ndarray | None = None,
     mu: float | None = None,
+    progress: ProgressHook | None = None,
 ) -> Trajectory:
     """Simulate one closed-loop run of ``design`` on ``plant``.
 
@@ -145,6 +139,11 @@ def simulate(
     mu
         The small parameter of a full-order plant's fast subsystem for this run
         (default ``plant.fast.mu``). Only for such a plant.
+    progress
+        Optional ``progress(fraction)``, called about every 0.1 s while the run is in
+        progress with the share of ``[0, t_final]`` covered (never for a run that
+        ends sooner). When it returns True the run stops with ``Status.INTERRUPTED``
+        and is returned with the data computed so far.
 
     Returns
     -------
@@ -164,6 +163,9 @@ def simulate(
         problem found.
     adaptrack.codegen.CodegenError
         If the design's expressions cannot be compiled.
+    SimulationInterrupted
+        On Ctrl-C (a KeyboardInterrupt): the run stops within a step, and the
+        exception's ``trajectories`` holds it with ``Status.INTERRUPTED``.
 
     Examples
     --------
@@ -185,11 +187,17 @@ def simulate(
 
         kwargs = dict(reference=reference, t_final=t_final, t_eval=t_eval, x0=x0, phat0=phat0)
         kwargs.update(c0=c0, p=p, gains=gains, options=options, label=label, backend=backend)
-        kwargs.update(cache_dir=cache_dir)
+        kwargs.update(cache_dir=cache_dir, progress=progress)
         return run_full_order(simulate, design, plant, z0, mu, kwargs, batch=False)  # type: ignore[no-any-return]
     if z0 is not None or mu is not None:
         raise SimulationError("z0 and mu apply only to a plant with a fast subsystem")
     options = _checked_options(options)
+    check_progress(progress)
+    if options.output != "grid":
+        raise SimulationError(
+            f"simulate returns a Trajectory on the grid; SimOptions(output={options.output!r}) "
+            "is for simulate_batch (one run: a batch of one)"
+        )
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
     problems: list[str] = []
@@ -209,29 +217,25 @@ def simulate(
     X_out = np.full((nt, k.n_closed_loop), np.nan)
     U_out = np.full((nt, k.n_inputs), np.nan)
     X_last = np.empty(k.n_closed_loop)
-    aux = np.zeros(4)
+    aux = np.zeros(AUX_SIZE)
     pv = kernel_array(pv)
     dv = kernel_array(dv)
     stiff = stiff_method(options, mu_of(plant, X0))
+    interrupted = False
     if stiff is not None:
         status, t_stop, n_filled, nfev, nsteps = integrate_stiff(
             setup, design, options, stiff, X0, pv, dv, X_out, U_out, X_last, aux
         )
     else:
-        with np.errstate(all="ignore"):
-            status, t_stop, n_filled, nfev, nsteps = k.integrator(options.engine).integrate(
-                0.0,
-                setup.t_final,
-                X0,
-                pv,
-                dv,
-                setup.t_eval,
-                *_scalars(setup, options),
-                X_out,
-                U_out,
-                X_last,
-                aux,
-            )
+        integrate = k.integrator(options.engine, options.explicit_method).integrate
+        args = (0.0, setup.t_final, X0, pv, dv, setup.t_eval, *scalars(setup, options))
+
+        def call() -> Any:
+            with np.errstate(all="ignore"):
+                return integrate(*args, X_out, U_out, X_last, aux)
+
+        result, interrupted = run_interruptible(call, aux, setup.t_final, progress)
+        status, t_stop, n_filled, nfev, nsteps = result
     run = RunOutput(
         label=label,
         X0=X0,
@@ -247,8 +251,12 @@ def simulate(
         nfev=nfev,
         nsteps=nsteps,
     )
-    traj = trajectory(setup, design, options, backend, run)
-    return traj if stiff is None else stiff_trajectory(traj, stiff)
+    out = trajectory(setup, design, options, backend, run)
+    if stiff is not None:
+        out = stiff_trajectory(out, stiff)
+    if interrupted:
+        raise SimulationInterrupted(f"simulate interrupted: {out.reason}", [out])
+    return out
 
 
 @contextlib.contextmanager
@@ -312,8 +320,9 @@ def simulate_batch(
     cache_dir: str | os.PathLike[str] | None = None,
     z0: Sequence[Any] | np.ndarray | None = None,
     mu: Sequence[float] | np.ndarray | float | None = None,
+    progress: ProgressHook | None = None,
     **legacy: Any,
-) -> list[Trajectory]:
+) -> list[Trajectory] | list[RunSummary]:
     """Simulate N runs of one closed loop in parallel (numba ``prange``), one Trajectory each.
 
     Each run has its own initial state, true parameters and gains and takes
@@ -344,20 +353,28 @@ def simulate_batch(
     mu
         (N,) values of mu of a full-order plant, one per run, or one for all (default
         ``plant.fast.mu``); one compilation serves every mu.
+    progress
+        As in :func:`simulate`, with the share of the batch's work done (the mean
+        over the runs of the share of the span each has covered); True stops every
+        run not yet finished (``Status.INTERRUPTED``).
     **legacy
         The earlier spellings ``x0s``, ``phat0s``, ``c0s``, ``ps``, ``gainss`` of the
         keywords above, still accepted with a ``DeprecationWarning``.
 
     Returns
     -------
-    list of Trajectory
-        In the order of the runs.
+    list of Trajectory or list of RunSummary
+        In the order of the runs; RunSummary objects (final states and metrics
+        computed in the threads, no per-run arrays) with ``SimOptions(output="final")``.
 
     Raises
     ------
     SimulationError
         If an argument is invalid (with a shape hint for per-run arrays), the
         per-run arrays disagree about N, or as in :func:`simulate`.
+    SimulationInterrupted
+        On Ctrl-C, with every run in ``trajectories`` (the unfinished ones
+        ``Status.INTERRUPTED``).
 
     Examples
     --------
@@ -400,11 +417,12 @@ def simulate_batch(
 
         kwargs = dict(reference=reference, t_final=t_final, t_eval=t_eval, x0=x0, phat0=phat0)
         kwargs.update(c0=c0, p=p, gains=gains, options=options, labels=labels, backend=backend)
-        kwargs.update(cache_dir=cache_dir)
+        kwargs.update(cache_dir=cache_dir, progress=progress)
         return run_full_order(simulate_batch, design, plant, z0, mu, kwargs, batch=True)  # type: ignore[no-any-return]
     if z0 is not None or mu is not None:
         raise SimulationError("z0 and mu apply only to a plant with a fast subsystem")
     options = _checked_options(options)
+    check_progress(progress)
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
     k = setup.kernels
@@ -442,9 +460,28 @@ def simulate_batch(
     Ds = full(ds)
     if labels is not None and len(labels) != N:
         raise SimulationError(f"labels has {len(labels)} entries for {N} runs")
-    check_memory(setup, N, options)
     check_initial_states(setup, X0s)
-    if any(stiff_method(options, mu_of(plant, X0)) for X0 in X0s):
+    stiff = any(stiff_method(options, mu_of(plant, X0)) for X0 in X0s)
+    if options.output == "final":
+        if stiff:
+            raise SimulationError(
+                "SimOptions(output='final') runs the compiled explicit engines; this batch "
+                "needs the implicit method (method='Radau'/'BDF', or mu below the automatic "
+                "switch): use output='grid', or method='RK45'/'DOP853'"
+            )
+        names = list(labels) if labels is not None else [f"run {i}" for i in range(N)]
+        summaries, interrupted = run_final(
+            setup, design, options, backend, X0s, Ps, Ds, names, progress
+        )
+        if interrupted:
+            stopped = sum(r.status == Status.INTERRUPTED for r in summaries)
+            raise SimulationInterrupted(
+                f"simulate_batch interrupted: {stopped} of {N} runs stopped before t_final",
+                summaries,
+            )
+        return summaries
+    check_memory(setup, N, options)
+    if stiff:
         # the implicit path runs one run at a time (SciPy's solvers)
         return [
             simulate(
@@ -476,31 +513,20 @@ def simulate_batch(
         Vs = np.empty((N, nt))
         Gs = np.empty((N, nt))
     X_lasts = np.empty((N, k.n_closed_loop))
-    auxs = np.zeros((N, 4))
+    auxs = np.zeros((N, AUX_SIZE))
     infos = np.zeros((N, 4), dtype=np.int64)
     t_stops = np.zeros(N)
-    with np.errstate(all="ignore"):
-        k.integrator(options.engine).integrate_batch(
-            0.0,
-            setup.t_final,
-            X0s,
-            Ps,
-            Ds,
-            setup.t_eval,
-            *_scalars(setup, options),
-            X_outs,
-            U_outs,
-            X_lasts,
-            auxs,
-            infos,
-            t_stops,
-            Rs,
-            Ys,
-            Es,
-            Vs,
-            Gs,
-        )
-    return [
+    integrate_batch = k.integrator(options.engine, options.explicit_method).integrate_batch
+    args = (0.0, setup.t_final, X0s, Ps, Ds, setup.t_eval, *scalars(setup, options))
+
+    def call() -> None:
+        with np.errstate(all="ignore"):
+            integrate_batch(
+                *args, X_outs, U_outs, X_lasts, auxs, infos, t_stops, Rs, Ys, Es, Vs, Gs
+            )
+
+    _, interrupted = run_interruptible(call, auxs, setup.t_final, progress)
+    runs = [
         trajectory(
             setup,
             design,
@@ -525,3 +551,9 @@ def simulate_batch(
         )
         for i in range(N)
     ]
+    if interrupted:
+        stopped = sum(r.status == Status.INTERRUPTED for r in runs)
+        raise SimulationInterrupted(
+            f"simulate_batch interrupted: {stopped} of {N} runs stopped before t_final", runs
+        )
+    return runs
