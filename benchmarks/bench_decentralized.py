@@ -36,47 +36,17 @@ import json  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-import sympy as sp  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 from scipy.linalg import solve_continuous_are  # noqa: E402
 
 from adaptrack.decentralized import (  # noqa: E402
-    InterconnectedSystem,
-    Subsystem,
+    chain_system,
     closed_loop,
     design_decentralized,
     simulate_decentralized,
 )
 
 A_LINK = 0.2
-
-
-def chain(n: int, seed: int = 0) -> InterconnectedSystem:
-    """The chain of ``n`` perturbed second-order subsystems with given bounds."""
-    rng = np.random.default_rng(seed)
-    k = 1 + 0.2 * rng.uniform(-1, 1, n)
-    c = 0.1 + 0.1 * rng.uniform(-1, 1, n)
-    a = sp.Rational(1, 5)
-    subs = []
-    for i in range(n):
-        nb = [j for j in (i - 1, i + 1) if 0 <= j < n]
-        h = sum(a * sp.sin(sp.Symbol(f"y{j}", real=True)) for j in nb)
-        subs.append(
-            Subsystem.linear(
-                name=f"S{i}",
-                A=[[0.0, 1.0], [-k[i], -c[i]]],
-                B=[[0.0], [1.0]],
-                C=[[1.0, 0.0]],
-                coupling=(0, h),
-                states=(f"q{i}", f"v{i}"),
-                inputs=(f"u{i}",),
-                output_names=(f"y{i}",),
-            )
-        )
-    xi = np.zeros((n, n))
-    for i in range(n - 1):
-        xi[i, i + 1] = xi[i + 1, i] = A_LINK
-    return InterconnectedSystem(name=f"chain{n}", subsystems=tuple(subs), xi=tuple(map(tuple, xi)))
 
 
 def centralized(design, x0: np.ndarray, alpha: float) -> tuple[float, float, float]:
@@ -121,7 +91,7 @@ def main() -> None:
     rows = []
     for n in args.sizes:
         start = time.perf_counter()
-        system = chain(n)
+        system = chain_system(n, link=A_LINK)
         t_build = time.perf_counter() - start
         t_design = t_sim = np.inf
         for _ in range(args.repeats):

@@ -11,12 +11,14 @@ from ._bounds import InterconnectionBounds as InterconnectionBounds
 from ._bounds import estimate_gain as estimate_gain
 from ._bounds import growth_checks as growth_checks
 from ._bounds import interconnection_bounds as interconnection_bounds
+from ._chain import chain_system as chain_system
 from ._checks import Check as Check
 from ._checks import check_controllability as check_controllability
 from ._checks import check_matching as check_matching
 from ._checks import matched_interconnections as matched_interconnections
 from ._closed_loop import ClosedLoop as ClosedLoop
 from ._closed_loop import closed_loop as closed_loop
+from ._closed_loop import interconnection_pairs as interconnection_pairs
 from ._connective import ConnectiveResult as ConnectiveResult
 from ._connective import connective_stability as connective_stability
 from ._design import DecentralizedDesign as DecentralizedDesign
@@ -47,6 +49,7 @@ __all__ = [
     "RiccatiSolution",
     "Subsystem",
     "bundled_systems",
+    "chain_system",
     "check_controllability",
     "check_matching",
     "closed_loop",
@@ -55,6 +58,7 @@ __all__ = [
     "estimate_gain",
     "growth_checks",
     "interconnection_bounds",
+    "interconnection_pairs",
     "load_system",
     "matched_interconnections",
     "parse_system",

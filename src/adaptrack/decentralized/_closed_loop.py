@@ -17,8 +17,9 @@ import scipy.sparse as sps
 import sympy as sp
 
 from ._design import DecentralizedDesign
+from ._system import InterconnectedSystem
 
-__all__ = ["ClosedLoop", "closed_loop"]
+__all__ = ["ClosedLoop", "closed_loop", "interconnection_pairs"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,20 +107,14 @@ def closed_loop(design: DecentralizedDesign) -> ClosedLoop:
             out[a:b] += (np.asarray(A(t), dtype=float) + Bt @ Kt) @ x[a:b]
         return out
 
-    owner = {x: j for j, s in enumerate(system.subsystems) for x in s.states}
     pair_index: dict[tuple[int, int], int] = {}
     terms, target, involved = [], [], []
-    for i, H in enumerate(system.coupling_in_states):
-        for r in range(H.rows):
-            for term in sp.Add.make_args(H[r]):
-                if term == 0:
-                    continue
-                js = sorted({owner[v] for v in term.free_symbols if v in owner} - {i})
-                for j in js:
-                    pair_index.setdefault((i, j), len(pair_index))
-                terms.append(term)
-                target.append(off[i] + r)
-                involved.append(tuple(pair_index[(i, j)] for j in js))
+    for i, r, term, js in _terms(system):
+        for j in js:
+            pair_index.setdefault((i, j), len(pair_index))
+        terms.append(term)
+        target.append(off[i] + r)
+        involved.append(tuple(pair_index[(i, j)] for j in js))
     f = _vectorized(terms, system.states, system.time)
     return ClosedLoop(
         n=n,
@@ -130,6 +125,45 @@ def closed_loop(design: DecentralizedDesign) -> ClosedLoop:
         _target=np.asarray(target, dtype=np.intp),
         _involved=tuple(involved),
     )
+
+
+def _terms(system: InterconnectedSystem):
+    """``(i, row, term, js)`` per additive term of every ``H_i``: ``js`` the other subsystems
+    whose states it uses."""
+    owner = {x: j for j, s in enumerate(system.subsystems) for x in s.states}
+    for i, H in enumerate(system.coupling_in_states):
+        for r in range(H.rows):
+            for term in sp.Add.make_args(H[r]):
+                if term != 0:
+                    yield (
+                        i,
+                        r,
+                        term,
+                        sorted({owner[v] for v in term.free_symbols if v in owner} - {i}),
+                    )
+
+
+def interconnection_pairs(system: InterconnectedSystem) -> tuple[tuple[int, int], ...]:
+    """The ordered pairs ``(i, j)``, ``j != i``, of subsystems ``S_j`` whose states enter ``H_i``.
+
+    The order is that of :attr:`ClosedLoop.pairs` (the order of the structural gains
+    ``e_ij`` of :func:`connective_stability`).
+
+    Parameters
+    ----------
+    system
+        The interconnected system.
+
+    Examples
+    --------
+    >>> from adaptrack.decentralized import load_system
+    >>> interconnection_pairs(load_system("pair_sine"))
+    ((0, 1), (1, 0))
+    """
+    pairs: dict[tuple[int, int], None] = {}
+    for i, _, _, js in _terms(system):
+        pairs.update({(i, j): None for j in js})
+    return tuple(pairs)
 
 
 def _vectorized(

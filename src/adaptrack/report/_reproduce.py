@@ -33,10 +33,24 @@ def _figures(result: ScenarioResult, folder: Path) -> dict[str, bytes]:
     """Write ``folder/figures/<name>.png|svg``; return the PNG bytes by name."""
     from ._figures import save_figure, scenario_figures
 
-    return {
-        name: save_figure(fig, folder / "figures", name)
-        for name, fig in scenario_figures(result).items()
-    }
+    make = scenario_figures
+    if _decentralized(result):  # thesis Ch. 8: its own figures
+        from ._decentralized_report import decentralized_figures as make  # type: ignore[assignment]
+    return {name: save_figure(fig, folder / "figures", name) for name, fig in make(result).items()}
+
+
+def _decentralized(result: ScenarioResult) -> bool:
+    from ..scenarios._decentralized_run import DecentralizedScenarioResult
+
+    return isinstance(result, DecentralizedScenarioResult)
+
+
+def _section(result: ScenarioResult, pngs: dict[str, bytes]) -> str:
+    if _decentralized(result):  # thesis Ch. 8: its own section
+        from ._decentralized_report import decentralized_section
+
+        return decentralized_section(result, pngs)  # type: ignore[arg-type]
+    return scenario_section(result, pngs)
 
 
 def write_run_report(result: ScenarioResult, folder: str | Path | None = None) -> Path:
@@ -64,7 +78,7 @@ def _write_run(result: ScenarioResult, folder: Path) -> tuple[Path, dict[str, by
     folder.mkdir(parents=True, exist_ok=True)
     pngs = _figures(result, folder)
     page = html_document(
-        f"adaptrack run: {result.scenario.title}", [scenario_section(result, pngs)], intro=_stamp()
+        f"adaptrack run: {result.scenario.title}", [_section(result, pngs)], intro=_stamp()
     )
     path = folder / "report.html"
     path.write_text(page, encoding="utf-8")
@@ -192,7 +206,7 @@ def reproduce(
         assert result.out_dir is not None  # run_scenario was given out_dir
         _, pngs = _write_run(result, result.out_dir)
         results.append(result)
-        sections.append(scenario_section(result, pngs))
+        sections.append(_section(result, pngs))
     records = [rec for r in results for rec in r.claim_records()]
     from ..scenarios._output import dump_json
 

@@ -166,7 +166,7 @@ def bundled_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in _bundled_root().iterdir() if p.name.endswith(".toml"))
 
 
-def load_scenario(source: str | Path) -> Scenario:
+def load_scenario(source: str | Path) -> Any:
     """Load a scenario from a TOML file path or the name of a bundled scenario.
 
     Parameters
@@ -180,6 +180,8 @@ def load_scenario(source: str | Path) -> Scenario:
     Returns
     -------
     Scenario
+        Or a :class:`~._decentralized_specs.DecentralizedScenario` for a file with
+        ``kind = "decentralized"`` (thesis Ch. 8, ``docs/decentralized.md``).
 
     Raises
     ------
@@ -220,8 +222,11 @@ def _load_plant(ref: str, base_dir: Path | None) -> tuple[Plant, str | None]:
 
 def parse_scenario(
     text: str, *, filename: str = "<string>", base_dir: str | Path | None = None
-) -> Scenario:
+) -> Any:
     """Build a :class:`Scenario` from the text of a scenario file.
+
+    A file with ``kind = "decentralized"`` gives a
+    :class:`~._decentralized_specs.DecentralizedScenario` (thesis Ch. 8).
 
     Parameters
     ----------
@@ -239,6 +244,13 @@ def parse_scenario(
         With every problem found, on one line.
     """
     data = loads_toml(text, error=lambda problems: ScenarioError(problems, source=filename))
+    if data.get("kind") == "decentralized":  # thesis Ch. 8: its own parser and runner
+        from ._decentralized_run import run_labels
+        from ._decentralized_specs import parse_decentralized
+
+        return parse_decentralized(
+            data, filename=filename, base_dir=base_dir, run_labels=run_labels
+        )
     problems: list[str] = []
     top = Fields(data, "", problems)
     top.allow(_TOP_KEYS)

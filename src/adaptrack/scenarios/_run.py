@@ -23,6 +23,7 @@ from ..analysis import (
 from ._checks import evaluate_claim
 from ._claims import ClaimVerdict
 from ._config import Scenario
+from ._decentralized_specs import DecentralizedScenario
 from ._designs import DesignSpec
 from ._schema import ScenarioError
 
@@ -297,11 +298,11 @@ def _sweep(
 
 
 def run_scenario(
-    scenario: Scenario,
+    scenario: Scenario | DecentralizedScenario,
     *,
     out_dir: str | Path | None = None,
     progress: Progress | None = None,
-) -> ScenarioResult:
+) -> Any:
     """Run every design of a scenario, measure the runs and decide every claim.
 
     A run that diverges or hits a singularity is a result (its status and
@@ -322,12 +323,18 @@ def run_scenario(
     Returns
     -------
     ScenarioResult
+        Or a :class:`~._decentralized_run.DecentralizedScenarioResult` for a decentralized
+        scenario (thesis Ch. 8).
 
     Raises
     ------
     ScenarioError
         When a design's options are refused by its synthesis method.
     """
+    if isinstance(scenario, DecentralizedScenario):  # thesis Ch. 8: its own runner
+        from ._decentralized_run import run_decentralized_scenario
+
+        return run_decentralized_scenario(scenario, out_dir=out_dir, progress=progress)
     from ..geometry import analyze
 
     t0 = time.perf_counter()
