@@ -1,12 +1,16 @@
-"""Decentralized control of interconnected systems (thesis Ch. 8, §8.2).
+"""Decentralized control of interconnected systems (thesis Ch. 8, §8.2-8.4).
 
 N subsystems ``x_i' = A_i(t) x_i + B_i(t) u_i + H_i(y, t)`` (8.2.1), each with a local gain
 ``u_i = k_i x_i`` from its own Riccati equation with a prescribed degree of stability
 (8.2.8)-(8.2.12), the certificate ``||x(t)|| <= sqrt(delta / theta) ||x(0)|| e^{-alpha t}``
 (the corrected (8.2.18), docs/errata.md), closed-loop runs that check ``V' <= -2 alpha V``,
-and connective stability under structural perturbations.
+connective stability under structural perturbations, a manipulator's DC-motor actuators
+as subsystems (§8.3, Theorem 8.3.1) and decentralized adaptive control (§8.4).
 """
 
+from ._actuators import ActuatedArm as ActuatedArm
+from ._actuators import ActuatorRun as ActuatorRun
+from ._actuators import simulate_actuators as simulate_actuators
 from ._bounds import InterconnectionBounds as InterconnectionBounds
 from ._bounds import estimate_gain as estimate_gain
 from ._bounds import growth_checks as growth_checks
@@ -38,6 +42,8 @@ from ._system import InterconnectedSystem as InterconnectedSystem
 from ._system import Subsystem as Subsystem
 
 __all__ = [
+    "ActuatedArm",
+    "ActuatorRun",
     "Check",
     "ClosedLoop",
     "ConnectiveResult",
@@ -63,6 +69,7 @@ __all__ = [
     "matched_interconnections",
     "parse_system",
     "riccati_residual",
+    "simulate_actuators",
     "simulate_decentralized",
     "solve_algebraic",
     "solve_algebraic_many",

@@ -328,10 +328,63 @@ def _scale(scenario: DecentralizedScenario):
         )
 
 
+def _actuators(scenario: DecentralizedScenario):
+    from ..decentralized import ActuatedArm, simulate_actuators
+    from ..robots import load_robot
+
+    s = scenario.settings
+    robot = load_robot(s["robot"])
+    for spec in scenario.designs:
+        start = time.perf_counter()
+        o = spec.options
+        arm = ActuatedArm(
+            robot=robot,
+            **{k: s[k] for k in ("Jm", "Bm", "Kb", "Km", "R", "r")},
+            nominal=tuple(o["nominal"]),
+        )
+        design = arm.design(alpha=o["alpha"], xi=o["xi"], horizon=scenario.t_final)
+        run = simulate_actuators(
+            arm, design, o["offset"], t_end=scenario.t_final, samples=scenario.n_points
+        )
+        live = run.norm > _FLOOR * run.norm[0]
+        worst = np.max(run.assumption_ratio[live], axis=0) if live.any() else None
+        above = np.flatnonzero(~(np.max(run.assumption_ratio, axis=1) <= 1.0) & live)
+        holds_from = (
+            float(run.t[above[-1] + 1]) if above.size and above[-1] + 1 < len(run.t) else None
+        )
+        result = _result(
+            spec.label,
+            spec.label,
+            design,
+            run,
+            start,
+            assumption_ok=run.assumption_ok,
+            assumption_ratio=None if worst is None else float(np.max(worst)),
+            assumption_ratio_per_joint=None if worst is None else worst.tolist(),
+            assumption_holds_from=0.0 if not above.size else holds_from,
+            rho=[g.rho for g in design.local],
+            max_abs_voltage=float(np.max(np.abs(run.voltage))),
+            inertia_range=[
+                [float(v) for v in (np.min(j), np.max(j))] for j in _inertia_along(arm, run.t).T
+            ],
+        )
+        ratios = {f"ratio_joint{k + 1}": run.assumption_ratio[:, k] for k in range(arm.n)}
+        yield dataclasses.replace(result, series={**result.series, **ratios})
+
+
+def _inertia_along(arm: Any, t: np.ndarray) -> np.ndarray:
+    """``J_k(t)`` (8.3.2) along the nominal trajectory at the times ``t`` (columns k)."""
+    import sympy as sp
+
+    f = sp.lambdify(sp.Symbol("t", real=True), list(arm.inertia()), modules="numpy")
+    return np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), t.shape) for v in f(t)])
+
+
 _PROBLEMS: dict[str, Callable[[DecentralizedScenario], Any]] = {
     "stabilization": lambda s: _stabilization(s, connective=False),
     "connective": lambda s: _stabilization(s, connective=True),
     "scale": _scale,
+    "actuators": _actuators,
 }
 
 
