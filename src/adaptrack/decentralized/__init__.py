@@ -11,6 +11,12 @@ as subsystems (§8.3, Theorem 8.3.1) and decentralized adaptive control (§8.4).
 from ._actuators import ActuatedArm as ActuatedArm
 from ._actuators import ActuatorRun as ActuatorRun
 from ._actuators import simulate_actuators as simulate_actuators
+from ._adaptive import AdaptiveRun as AdaptiveRun
+from ._adaptive import DecentralizedAdaptiveDesign as DecentralizedAdaptiveDesign
+from ._adaptive import bundled_subsystem_plants as bundled_subsystem_plants
+from ._adaptive import design_decentralized_adaptive as design_decentralized_adaptive
+from ._adaptive import load_subsystem_plant as load_subsystem_plant
+from ._adaptive import simulate_decentralized_adaptive as simulate_decentralized_adaptive
 from ._bounds import InterconnectionBounds as InterconnectionBounds
 from ._bounds import estimate_gain as estimate_gain
 from ._bounds import growth_checks as growth_checks
@@ -44,9 +50,11 @@ from ._system import Subsystem as Subsystem
 __all__ = [
     "ActuatedArm",
     "ActuatorRun",
+    "AdaptiveRun",
     "Check",
     "ClosedLoop",
     "ConnectiveResult",
+    "DecentralizedAdaptiveDesign",
     "DecentralizedDesign",
     "DecentralizedRun",
     "InterconnectedSystem",
@@ -54,6 +62,7 @@ __all__ = [
     "LocalGain",
     "RiccatiSolution",
     "Subsystem",
+    "bundled_subsystem_plants",
     "bundled_systems",
     "chain_system",
     "check_controllability",
@@ -61,16 +70,19 @@ __all__ = [
     "closed_loop",
     "connective_stability",
     "design_decentralized",
+    "design_decentralized_adaptive",
     "estimate_gain",
     "growth_checks",
     "interconnection_bounds",
     "interconnection_pairs",
+    "load_subsystem_plant",
     "load_system",
     "matched_interconnections",
     "parse_system",
     "riccati_residual",
     "simulate_actuators",
     "simulate_decentralized",
+    "simulate_decentralized_adaptive",
     "solve_algebraic",
     "solve_algebraic_many",
     "solve_differential",

@@ -380,11 +380,101 @@ def _inertia_along(arm: Any, t: np.ndarray) -> np.ndarray:
     return np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), t.shape) for v in f(t)])
 
 
+def _adaptive(scenario: DecentralizedScenario):
+    from ..decentralized import (
+        bundled_subsystem_plants,
+        design_decentralized_adaptive,
+        load_subsystem_plant,
+        simulate_decentralized_adaptive,
+    )
+    from ..model._expr import parse_expression
+    from ..synthesis import TIME
+
+    s = scenario.settings
+    plants = [load_subsystem_plant(p) for p in s["plants"]]
+    states = {str(x): x for p in plants for x in p.states}
+    unknown = sorted(set(s["coupling"]) - set(states))
+    if unknown:
+        raise ScenarioError(
+            f"setup.coupling: {unknown} are not states of the plants (known: {sorted(states)}; "
+            f"bundled plants: {bundled_subsystem_plants()})",
+            source=_where(scenario),
+        )
+    coupling = [
+        [
+            parse_expression(s["coupling"][str(x)], states, field=f"setup.coupling.{x}")
+            if str(x) in s["coupling"]
+            else 0
+            for x in p.states
+        ]
+        for p in plants
+    ]
+    for spec in scenario.designs:
+        start = time.perf_counter()
+        o = spec.options
+        refs = [
+            parse_expression(r, {"t": TIME}, field=f"design {spec.label!r}: reference")
+            for r in o["reference"]
+        ]
+        design = design_decentralized_adaptive(
+            plants,
+            coupling,
+            gains=o["gains"],
+            Gamma=o["Gamma"],
+            a0=o["a0"],
+            phat0=o["phat0"],
+            alpha=o["alpha"],
+            xi=o["xi"],
+            robust=o["robust"],
+        )
+        x0 = _x0(scenario, sum(p.n_states for p in plants))
+        run = simulate_decentralized_adaptive(
+            design, refs, x0, t_end=scenario.t_final, samples=scenario.n_points
+        )
+        tail = run.t >= run.t[-1] - 0.2 * (run.t[-1] - run.t[0])
+        scale = np.maximum(np.abs(run.V), 1e-300)
+        live = run.t > 0
+        values = {
+            "alpha": design.alpha,
+            "robust": o["robust"],
+            "robust_gains": [k.tolist() for k in design.robust_gains],
+            "rho": list(design.rho),
+            "unmatched_subsystems": sum(not m for m in design.matched),
+            "lyapunov_ok": run.local_lyapunov_ok,
+            "lyapunov_max_increase": float(np.max(run.V_dot_local / scale)),
+            "lyapunov_slack": 1e-8,
+            "lyapunov_samples": len(run.t),
+            "lyapunov_reason": "V_i' - dV_i/dx_i H_i <= 0 for every subsystem at every output time",
+            "max_abs_e1": float(np.max(np.abs(run.e1))),
+            "max_abs_e1_tail": float(np.max(np.abs(run.e1[tail]))),
+            "max_abs_e1_tail_per_subsystem": np.max(np.abs(run.e1[tail]), axis=0).tolist(),
+            "rms_e1_tail": float(np.sqrt(np.mean(run.e1[tail] ** 2))),
+            "max_abs_x": float(np.max(np.abs(run.x))),
+            "coupling_ratio": float(np.max(run.coupling_ratio[live])) if live.any() else None,
+            "final_phat": run.phat[-1].tolist(),
+            "true_p": [v for p in plants for v in p.true_values],
+            "V_final_over_initial": (np.sum(run.V[-1]) / np.sum(run.V[0])).item(),
+        }
+        series = {"t": run.t}
+        series |= {f"e1_S{i + 1}": run.e1[:, i] for i in range(len(plants))}
+        series |= {f"V_S{i + 1}": run.V[:, i] for i in range(len(plants))}
+        yield DecentralizedRunResult(
+            label=spec.label,
+            group=spec.label,
+            status={"ok": "OK", "diverged": "DIVERGED"}.get(run.status, "FAILED"),
+            reason=run.reason,
+            values=values,
+            series=series,
+            seconds=time.perf_counter() - start,
+        )
+
+
 _PROBLEMS: dict[str, Callable[[DecentralizedScenario], Any]] = {
     "stabilization": lambda s: _stabilization(s, connective=False),
     "connective": lambda s: _stabilization(s, connective=True),
     "scale": _scale,
     "actuators": _actuators,
+    "adaptive": _adaptive,
 }
 
 

@@ -76,7 +76,7 @@ _SCHEMA: dict[str, tuple[_Keys, _Keys]] = {
         },
     ),
     "adaptive": (
-        {"system": ("str", True), "plants": ("strings", True)},
+        {"plants": ("strings", True), "coupling": ("table", True)},
         {
             "robust": ("bool", True),
             "alpha": ("pos", True),
@@ -217,6 +217,11 @@ def _value(f: Fields, key: str, kind: str, required: bool) -> Any:
     v = f.raw(key, required=required)
     if v is MISSING:
         return v
+    if kind == "table":
+        if not (isinstance(v, dict) and all(isinstance(e, str) for e in v.values())):
+            f.fail(f'must be a table of expressions (state = "text"); got {v!r}', key=key)
+            return MISSING
+        return dict(v)
     if kind == "strings":
         if not (isinstance(v, list) and v and all(isinstance(s, str) for s in v)):
             f.fail(f"must be a non-empty list of strings; got {v!r}", key=key)
