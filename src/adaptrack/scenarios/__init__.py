@@ -7,8 +7,8 @@ measures the runs and decides every claim from the numbers.
 
 >>> from adaptrack.scenarios import bundled_scenarios, load_scenario
 >>> names = bundled_scenarios()
->>> len(names), names[:3]
-(12, ['ex3_8_1', 'ex3_8_1_long', 'ex4_2_4'])
+>>> names[:3], names == sorted(names)
+(['ex3_8_1', 'ex3_8_1_long', 'ex4_2_4'], True)
 >>> load_scenario("ex6_3_1").claims[0].role
 <Role.THESIS: 'thesis'>
 """
