@@ -154,3 +154,14 @@ def test_report_section_and_figures(scalar: Path):
     page = write_run_report(result).read_text()
     assert 'id="d"' in page and "<code>printed</code>" in page and "does not hold" in page
     assert (scalar / "r" / "d" / "figures" / "envelope.png").exists()
+
+
+def test_cli_run_and_compare(tmp_path: Path, capsys):
+    from adaptrack.cli import main
+
+    assert main(["run", "sec8_2", "--quick", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "lyapunov-rate: holds" in out and (tmp_path / "sec8_2" / "report.html").exists()
+    assert main(["compare", "sec8_2", "--quick", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a decentralized scenario" in err

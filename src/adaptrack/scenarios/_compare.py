@@ -19,8 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from ._config import Scenario, load_scenario
+from ._decentralized_specs import DecentralizedScenario
 from ._output import clean_json
 from ._run import TAIL_FRACTION, Progress, RunResult, ScenarioResult, run_scenario
+from ._schema import ScenarioError
 
 __all__ = ["COLUMNS", "Comparison", "compare"]
 
@@ -215,9 +217,14 @@ def compare(
     """
     scenario = (
         scenario_or_name
-        if isinstance(scenario_or_name, Scenario)
+        if isinstance(scenario_or_name, Scenario | DecentralizedScenario)
         else load_scenario(scenario_or_name)
     )
+    if not isinstance(scenario, Scenario):  # a decentralized scenario (Ch. 8) has no designs
+        raise ScenarioError(
+            f"{scenario.name} is a decentralized scenario; compare runs the designs of a plant "
+            f"scenario: use 'adaptrack run {scenario.name}'"
+        )
     if quick and not scenario.quick:
         scenario = scenario.quick_version()
     scenario = dataclasses.replace(scenario, sensitivity=None)
