@@ -86,6 +86,7 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=1)
     p.add_argument("--central-max", type=int, default=100)
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument("--plot", metavar="PNG", help="write a log-log figure of the times against N")
     args = p.parse_args()
     alpha = 1.0
     rows = []
@@ -127,6 +128,30 @@ def main() -> None:
         print(_line(row), flush=True)
     if args.json:
         print(json.dumps(rows, indent=2))
+    if args.plot:
+        _plot(rows, args.plot)
+
+
+def _plot(rows: list[dict], path: str) -> None:
+    """Design and simulation time against N (log-log), with the centralized design and a
+    line of slope 1 (linear in N) through the first decentralized design time."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 4.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    n = np.array([r["N"] for r in rows], dtype=float)
+    ax.loglog(n, [r["design_s"] for r in rows], "o-", label="decentralized design")
+    ax.loglog(n, [r["simulate_s"] for r in rows], "s-", label="simulate 10 s")
+    central = [(r["N"], r["central_design_s"]) for r in rows if "central_design_s" in r]
+    if central:
+        ax.loglog(*zip(*central, strict=True), "^--", label="centralized LQR design")
+    ax.loglog(n, rows[0]["design_s"] * n / n[0], "k:", lw=0.8, label="linear in N")
+    ax.set_xlabel("N (subsystems)")
+    ax.set_ylabel("seconds")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
 
 
 def _line(r: dict) -> str:
