@@ -91,7 +91,15 @@ def matched_interconnections(
                 )
             )
             continue
-        if B.cols == 1:
+        nonzero = [k for k, b in enumerate(B) if b != 0]
+        if B.cols == 1 and len(nonzero) == 1:
+            # one input entering one state (the usual case): h_i = H_ik / b_k, and the row k of
+            # H_i - B_i h_i is identically zero, so only the other rows need a test (this
+            # skips a SymPy subtraction per subsystem, which dominates designs of thousands)
+            k = nonzero[0]
+            h = sp.ImmutableMatrix([H[k] / B[k]])
+            residual = sp.Matrix([0 if j == k else e for j, e in enumerate(H)])
+        elif B.cols == 1:
             h = sp.ImmutableMatrix(
                 [sp.Add(*(b * e for b, e in zip(B, H, strict=True))) / gram[0, 0]]
             )
