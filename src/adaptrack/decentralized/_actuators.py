@@ -21,6 +21,7 @@ a posteriori along each run, ``|R_k dtau_k| <= sum_j xi_kj ||dx_j||`` at every o
 
 from __future__ import annotations
 
+import functools
 import time as _time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,6 +39,13 @@ __all__ = ["ActuatedArm", "ActuatorRun", "simulate_actuators"]
 
 _SLACK = 1e-8  # V' <= -2 alpha V: relative rounding slack, as in simulate_decentralized
 _FLOOR = 1e-7  # fits and ratios above this fraction of ||dx(0)||
+
+
+@functools.lru_cache(maxsize=8)
+def _rigid_terms(robot: Any) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
+    """``M(q)`` and ``C(q, q') q' + g(q)`` of a robot, once per robot (the symbolic expansion
+    is the slowest step of a design)."""
+    return robot.mass_matrix(), robot.coriolis_torque() + robot.gravity_torque()
 
 
 def _per_joint(value: Any, n: int, name: str, problems: list[str]) -> tuple[float, ...]:
@@ -130,7 +138,7 @@ class ActuatedArm:
 
     def inertia(self) -> tuple[sp.Expr, ...]:
         """``J_k(t) = J_mk + r_k^2 d_kk(q0(t))`` (8.3.2) along the nominal trajectory."""
-        M = self.robot.mass_matrix()
+        M = _rigid_terms(self.robot)[0]
         at = dict(zip(self.robot.q, self.nominal, strict=True))
         return tuple(
             sp.nsimplify(self.Jm[k], rational=True)
@@ -245,8 +253,7 @@ class ActuatorRun:
 def _lambdas(arm: ActuatedArm) -> dict[str, Any]:
     t = sp.Symbol("t", real=True)
     q, qd = arm.robot.q, arm.robot.qd
-    M = arm.robot.mass_matrix()
-    h = arm.robot.coriolis_torque() + arm.robot.gravity_torque()
+    M, h = _rigid_terms(arm.robot)
     q0 = sp.Matrix(arm.nominal)
     return {
         "M": sp.lambdify([q], M, modules="numpy", cse=True),

@@ -35,6 +35,13 @@ _CAPTIONS = {
 _FLOOR = 1e-14  # log-scale plots: values below are drawn at the floor
 
 
+def _log_clip(v: np.ndarray) -> np.ndarray:
+    """``|v|`` for a log axis: non-finite values dropped, at most 12 decades below the peak."""
+    a = np.where(np.isfinite(v), np.abs(v), np.nan)
+    top = np.nanmax(a) if np.any(np.isfinite(a)) else 1.0
+    return np.maximum(a, max(top * 1e-12, _FLOOR))
+
+
 def _groups(result: DecentralizedScenarioResult) -> dict[str, list[Any]]:
     out: dict[str, list[Any]] = {}
     for r in result.runs:
@@ -46,8 +53,14 @@ def _axes(rows: int) -> tuple[Figure, list[Any]]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8.0, 2.6 * rows + 0.6), layout="constrained")
+    height = 2.6 * rows + 0.6
+    # fixed margins instead of constrained layout: that layout measured every tick label of
+    # these many-decade log axes and took most of a scenario's reproduce time
+    fig = Figure(figsize=(8.0, height))
     FigureCanvasAgg(fig)
+    fig.subplots_adjust(
+        left=0.1, right=0.98, top=1 - 0.3 / height, bottom=0.5 / height, hspace=0.45
+    )
     return fig, [fig.add_subplot(rows, 1, i + 1) for i in range(rows)]
 
 
@@ -62,11 +75,11 @@ def _envelope_figure(result: DecentralizedScenarioResult) -> Figure | None:
             s = r.series
             colour = f"C{k % 10}"
             t = s["t"]
-            ax.semilogy(t, np.maximum(s["norm"], _FLOOR), color=colour, lw=1.2, label=r.label)
+            ax.semilogy(t, _log_clip(s["norm"]), color=colour, lw=1.2, label=r.label)
             if not many or k == 0:
-                ax.semilogy(t, np.maximum(s["envelope"], _FLOOR), "--", color=colour, lw=1)
+                ax.semilogy(t, _log_clip(s["envelope"]), "--", color=colour, lw=1)
                 if "printed_envelope" in s:
-                    ax.semilogy(t, np.maximum(s["printed_envelope"], _FLOOR), ":", color=colour)
+                    ax.semilogy(t, _log_clip(s["printed_envelope"]), ":", color=colour)
         ax.set_title(group, fontsize=9)
         ax.set_ylabel("||x(t)||")
         ax.legend(fontsize=7, ncol=2 if len(runs) > 4 else 1)
@@ -77,20 +90,31 @@ def _envelope_figure(result: DecentralizedScenarioResult) -> Figure | None:
 def _series_figure(
     result: DecentralizedScenarioResult, prefix: str, ylabel: str, *, log: bool
 ) -> Figure | None:
-    runs = [r for r in result.runs if any(k.startswith(prefix) for k in r.series)]
-    if not runs:
+    """One panel per design with the series named ``prefix...`` of each of its runs."""
+    groups = {
+        g: runs
+        for g, runs in _groups(result).items()
+        if any(k.startswith(prefix) for k in runs[0].series)
+    }
+    if not groups:
         return None
-    fig, axes = _axes(len(runs))
-    for ax, r in zip(axes, runs, strict=True):
-        t = r.series["t"]
-        for k, (name, v) in enumerate((k, v) for k, v in r.series.items() if k.startswith(prefix)):
-            v = np.maximum(np.abs(v), _FLOOR) if log else v
-            (ax.semilogy if log else ax.plot)(t, v, color=f"C{k % 10}", lw=1.1, label=name)
+    fig, axes = _axes(len(groups))
+    for ax, (group, runs) in zip(axes, groups.items(), strict=True):
+        lines = [
+            (f"{r.label}: {name}" if len(runs) > 1 else name, r.series["t"], v)
+            for r in runs
+            for name, v in r.series.items()
+            if name.startswith(prefix)
+        ]
+        for k, (name, t, v) in enumerate(lines):
+            (ax.semilogy if log else ax.plot)(
+                t, _log_clip(v) if log else v, color=f"C{k % 10}", lw=1.1, label=name
+            )
         if prefix == "ratio_":
             ax.axhline(1.0, color="k", lw=0.8, ls="--")
-        ax.set_title(r.label, fontsize=9)
+        ax.set_title(group, fontsize=9)
         ax.set_ylabel(ylabel)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, ncol=2 if len(lines) > 4 else 1)
     axes[-1].set_xlabel("t [s]")
     return fig
 
