@@ -36,47 +36,17 @@ import json  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-import sympy as sp  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 from scipy.linalg import solve_continuous_are  # noqa: E402
 
 from adaptrack.decentralized import (  # noqa: E402
-    InterconnectedSystem,
-    Subsystem,
+    chain_system,
     closed_loop,
     design_decentralized,
     simulate_decentralized,
 )
 
 A_LINK = 0.2
-
-
-def chain(n: int, seed: int = 0) -> InterconnectedSystem:
-    """The chain of ``n`` perturbed second-order subsystems with given bounds."""
-    rng = np.random.default_rng(seed)
-    k = 1 + 0.2 * rng.uniform(-1, 1, n)
-    c = 0.1 + 0.1 * rng.uniform(-1, 1, n)
-    a = sp.Rational(1, 5)
-    subs = []
-    for i in range(n):
-        nb = [j for j in (i - 1, i + 1) if 0 <= j < n]
-        h = sum(a * sp.sin(sp.Symbol(f"y{j}", real=True)) for j in nb)
-        subs.append(
-            Subsystem.linear(
-                name=f"S{i}",
-                A=[[0.0, 1.0], [-k[i], -c[i]]],
-                B=[[0.0], [1.0]],
-                C=[[1.0, 0.0]],
-                coupling=(0, h),
-                states=(f"q{i}", f"v{i}"),
-                inputs=(f"u{i}",),
-                output_names=(f"y{i}",),
-            )
-        )
-    xi = np.zeros((n, n))
-    for i in range(n - 1):
-        xi[i, i + 1] = xi[i + 1, i] = A_LINK
-    return InterconnectedSystem(name=f"chain{n}", subsystems=tuple(subs), xi=tuple(map(tuple, xi)))
 
 
 def centralized(design, x0: np.ndarray, alpha: float) -> tuple[float, float, float]:
@@ -116,12 +86,13 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=1)
     p.add_argument("--central-max", type=int, default=100)
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument("--plot", metavar="PNG", help="write a log-log figure of the times against N")
     args = p.parse_args()
     alpha = 1.0
     rows = []
     for n in args.sizes:
         start = time.perf_counter()
-        system = chain(n)
+        system = chain_system(n, link=A_LINK)
         t_build = time.perf_counter() - start
         t_design = t_sim = np.inf
         for _ in range(args.repeats):
@@ -157,6 +128,30 @@ def main() -> None:
         print(_line(row), flush=True)
     if args.json:
         print(json.dumps(rows, indent=2))
+    if args.plot:
+        _plot(rows, args.plot)
+
+
+def _plot(rows: list[dict], path: str) -> None:
+    """Design and simulation time against N (log-log), with the centralized design and a
+    line of slope 1 (linear in N) through the first decentralized design time."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 4.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    n = np.array([r["N"] for r in rows], dtype=float)
+    ax.loglog(n, [r["design_s"] for r in rows], "o-", label="decentralized design")
+    ax.loglog(n, [r["simulate_s"] for r in rows], "s-", label="simulate 10 s")
+    central = [(r["N"], r["central_design_s"]) for r in rows if "central_design_s" in r]
+    if central:
+        ax.loglog(*zip(*central, strict=True), "^--", label="centralized LQR design")
+    ax.loglog(n, rows[0]["design_s"] * n / n[0], "k:", lw=0.8, label="linear in N")
+    ax.set_xlabel("N (subsystems)")
+    ax.set_ylabel("seconds")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
 
 
 def _line(r: dict) -> str:

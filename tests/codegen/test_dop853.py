@@ -185,5 +185,7 @@ def test_dop853_and_rk45_agree_on_example_3_8_1():
 
 
 def test_an_unknown_method_is_refused_naming_the_choices():
-    with pytest.raises(SimulationOptionsError, match="method must be one of RK45, DOP853"):
+    with pytest.raises(
+        SimulationOptionsError, match="method must be one of auto, RK45, DOP853, Radau, BDF"
+    ):
         SimOptions(method="euler")

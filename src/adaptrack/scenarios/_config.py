@@ -196,7 +196,7 @@ def bundled_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in _bundled_root().iterdir() if p.name.endswith(".toml"))
 
 
-def load_scenario(source: str | Path) -> Scenario:
+def load_scenario(source: str | Path) -> Any:
     """Load a scenario from a TOML file path or the name of a bundled scenario.
 
     Parameters
@@ -210,6 +210,8 @@ def load_scenario(source: str | Path) -> Scenario:
     Returns
     -------
     Scenario
+        Or a :class:`~._decentralized_specs.DecentralizedScenario` for a file with
+        ``kind = "decentralized"`` (thesis Ch. 8, ``docs/decentralized.md``).
 
     Raises
     ------
@@ -250,8 +252,11 @@ def _load_plant(ref: str, base_dir: Path | None) -> tuple[Plant, str | None]:
 
 def parse_scenario(
     text: str, *, filename: str = "<string>", base_dir: str | Path | None = None
-) -> Scenario:
+) -> Any:
     """Build a :class:`Scenario` from the text of a scenario file.
+
+    A file with ``kind = "decentralized"`` gives a
+    :class:`~._decentralized_specs.DecentralizedScenario` (thesis Ch. 8).
 
     Parameters
     ----------
@@ -274,6 +279,13 @@ def parse_scenario(
     if is_constrained(data):  # a robot on a constraint (§6.4, §7.6)
         return parse_constrained(
             data, filename=filename, base_dir=Path(base_dir) if base_dir else None
+        )
+    if data.get("kind") == "decentralized":  # thesis Ch. 8: its own parser and runner
+        from ._decentralized_run import run_labels
+        from ._decentralized_specs import parse_decentralized
+
+        return parse_decentralized(
+            data, filename=filename, base_dir=base_dir, run_labels=run_labels
         )
     problems: list[str] = []
     top = Fields(data, "", problems)

@@ -121,7 +121,7 @@ def trajectory(
     c = X[:, n:]  # views of the run's own output block: no copies of a large batch
     settings = {
         **cached("options", (options,), options.as_dict),
-        "method": METHODS[options.method],
+        "method": METHODS[options.explicit_method],
         "t_final": setup.t_final,
         "n_eval": int(setup.t_eval.size),
         "x0": tuple(float(v) for v in X0[:n]),

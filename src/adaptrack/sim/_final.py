@@ -195,7 +195,7 @@ def run_final(
         )
         settings = {
             **base,
-            "method": METHODS[options.method],
+            "method": METHODS[options.explicit_method],
             "t_final": setup.t_final,
             "n_eval": int(nt),
             "x0": tuple(float(v) for v in X0s[i, :n]),

@@ -205,8 +205,10 @@ class SimOptions:
 
     @property
     def explicit_method(self) -> str:
-        """The compiled method a run on the explicit engines uses (``"auto"``: RK45)."""
-        return "RK45" if self.method == "auto" else self.method
+        """The compiled method of the explicit engines for this run: ``method`` when it
+        is one of theirs, else RK45 (``"auto"``; the implicit paths use the compiled
+        kernels only to evaluate signals, which do not depend on the method)."""
+        return self.method if self.method in _METHODS else "RK45"
 
     def __post_init__(self) -> None:
         problems: list[str] = []
