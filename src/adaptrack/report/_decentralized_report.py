@@ -205,7 +205,8 @@ def decentralized_section(
         ],
     )
     out = [
-        f'<{h} id="{_e(s.name)}">{_e(s.title)}</{h}>',
+        f'<section class="scenario" id="{_e(s.name)}"><details class="scenario" open>',
+        f"<summary><{h}>{_e(s.title)}</{h}></summary>",
         f"<p><b>Scenario</b> <code>{_e(s.name)}</code> (decentralized, problem "
         f"<code>{_e(s.problem)}</code>)"
         + (f"; <b>source</b>: {_e(s.source)}" if cites_a_source(result) else "")  # type: ignore[arg-type]
@@ -235,4 +236,5 @@ def decentralized_section(
     for name, caption in _CAPTIONS.items():
         if name in figures:
             out.append(_figure(figures[name], f"{s.name}: {caption}"))
+    out.append("</details></section>")
     return "\n".join(out)
