@@ -4,6 +4,7 @@ See ``docs/simulation.md`` for the closed loop, the integrator and the cache.
 """
 
 from ._cache import CODEGEN_VERSION as CODEGEN_VERSION
+from ._cache import CacheFolderError as CacheFolderError
 from ._cache import default_cache_dir as default_cache_dir
 from ._compile import compile_kernels as compile_kernels
 from ._engine import STATUS_CODES as STATUS_CODES
@@ -16,6 +17,7 @@ __all__ = [
     "CODEGEN_VERSION",
     "STATUS_CODES",
     "TIME",
+    "CacheFolderError",
     "CodegenError",
     "Integrator",
     "Kernels",

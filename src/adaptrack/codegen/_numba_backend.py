@@ -22,6 +22,7 @@ from . import _engine
 from ._cache import (
     CODEGEN_VERSION,
     PREFIX,
+    CacheFolderError,
     default_cache_dir,
     import_module_file,
     module_key,
@@ -41,6 +42,8 @@ __all__ = ["numba_kernels"]
 def _write(path: Path, source: str) -> None:
     try:
         write_atomic(path, source)
+    except CacheFolderError:
+        raise  # says what is wrong with the folder and how to fix it
     except OSError as exc:
         raise CodegenError(
             f"cannot write the kernel cache file {path}: {exc}; pass cache_dir= or set "
