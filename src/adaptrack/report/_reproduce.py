@@ -255,7 +255,7 @@ def reproduce(
         result = run_scenario(scenario, out_dir=out, progress=report)
         assert result.out_dir is not None  # run_scenario was given out_dir
         sweep = ""
-        if scenario.sweep is not None:  # its sweep too, with the claims it decides
+        if getattr(scenario, "sweep", None) is not None:  # its sweep, with the claims it decides
             from ._sweep_report import run_sweep_section
 
             result, sweep = run_sweep_section(name, result, quick=quick)

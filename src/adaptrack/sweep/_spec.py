@@ -343,7 +343,7 @@ def parse_sweep(scenario: Scenario) -> SweepSpec:
         every problem, naming each field (``sweep.axis[0].target: ...``).
     """
     where = scenario.path or f"{scenario.name}.toml"
-    if scenario.sweep is None:
+    if getattr(scenario, "sweep", None) is None:  # robot and Ch. 8 scenarios have none
         raise ScenarioError(
             f"scenario {scenario.name!r} has no [sweep] table (see docs/sweeps.md)", source=where
         )
