@@ -216,13 +216,14 @@ def compare(
         A bad scenario (file, name or option).
     """
     scenario = (
-        scenario_or_name
-        if isinstance(scenario_or_name, Scenario | DecentralizedScenario)
-        else load_scenario(scenario_or_name)
+        load_scenario(scenario_or_name)
+        if isinstance(scenario_or_name, str | Path)
+        else scenario_or_name
     )
-    if not isinstance(scenario, Scenario):  # a decentralized scenario (Ch. 8) has no designs
+    if not isinstance(scenario, Scenario):  # Ch. 8 and constrained robots: other runners
+        kind = "decentralized" if isinstance(scenario, DecentralizedScenario) else "constrained"
         raise ScenarioError(
-            f"{scenario.name} is a decentralized scenario; compare runs the designs of a plant "
+            f"{scenario.name} is a {kind} scenario; compare runs the designs of a plant "
             f"scenario: use 'adaptrack run {scenario.name}'"
         )
     if quick and not scenario.quick:
