@@ -34,7 +34,8 @@ def test_thesis_figures_name_the_figure_in_its_caption():
 def test_thesis_figures_refuse_unknown_figures():
     text = SCENARIO + '\n[thesis_figures]\nerror = "Fig. 3.6"\n'
     with pytest.raises(
-        ScenarioError, match=r"thesis_figures\.error: unknown key \(allowed: V, beta_hat, e1"
+        ScenarioError,
+        match=r"thesis_figures\.error: unknown key \(allowed: V, beta_hat, e1, e2, mhat",
     ):
         parse_scenario(text, filename="fake.toml")
 

@@ -5,7 +5,8 @@ Jm = I, the values of Example 7.6.1) with the gravity-only base parameters mx1_r
 my1 unknown (the inertia parameters enter through M^-1 and keep the plant affine
 only when known). Its linearizing outputs are the link angles (relative degree
 (4, 4), no zero dynamics). Synthesis and the numba compilation of this design take
-minutes, so the check is slow (outside the default suite).
+minutes, so the check is heavy: outside the default suite, run it with
+``pytest -m heavy tests/robots/test_controllers_flexible.py``.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from adaptrack.synthesis import Reference, mrac, sinusoid
 
 
 @pytest.mark.slow
+@pytest.mark.heavy
 def test_algorithm_i_on_the_two_link_flexible_arm():
     arm = load_robot("arm2_ex6_4_1")
     plant = arm.with_flexible_joints(100, 1, unknown=["mx1_r", "my1"])

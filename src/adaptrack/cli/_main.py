@@ -260,8 +260,9 @@ def _run_line(prefix: str, i: int, total: int, run) -> str:
 def _print_guidance(runs: Sequence[Any]) -> None:
     """The effective adaptation gain and the suggested starting gain of each adaptive run."""
     for run in runs:
-        if run.guidance is not None:
-            for line in run.guidance.lines():
+        guidance = getattr(run, "guidance", None)  # robot and Ch. 8 runs have none
+        if guidance is not None:
+            for line in guidance.lines():
                 print(f"{run.label}: {line}")
 
 
@@ -314,7 +315,7 @@ def _cell(value: Any) -> str:
 
 def _metrics_table(records: Sequence[dict[str, Any]]) -> str:
     """The runs' metrics.json records as an aligned text table (``-``: not defined)."""
-    rows = [list(_SUMMARY_COLUMNS)] + [[_cell(r[k]) for k in _SUMMARY_COLUMNS] for r in records]
+    rows = [list(_SUMMARY_COLUMNS)] + [[_cell(r.get(k)) for k in _SUMMARY_COLUMNS] for r in records]
     widths = [max(len(row[j]) for row in rows) for j in range(len(_SUMMARY_COLUMNS))]
     return "\n".join(
         "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()

@@ -465,7 +465,7 @@ def figure_caption(result: ScenarioResult, name: str) -> str:
     """The caption of report figure ``name`` of a scenario, with the source's figure
     number where the scenario file names it (``[thesis_figures]``)."""
     s = result.scenario
-    cited = dict(s.thesis_figures).get(name)
+    cited = dict(getattr(s, "thesis_figures", ())).get(name)  # constrained: none
     text = f"{s.name}: {_CAPTIONS.get(name, name)}"
     if cited and cites_a_source(result):
         return f"{text} (redraws thesis {cited})"

@@ -63,7 +63,7 @@ _TOP_KEYS = (
     "sweep",
 )
 #: The figures a run report draws, which ``[thesis_figures]`` may match to the source's.
-FIGURE_NAMES = ("tracking", "e1", "e2", "u", "x", "beta_hat", "phat", "V", "sensitivity")
+FIGURE_NAMES = ("tracking", "e1", "e2", "u", "x", "beta_hat", "mhat", "phat", "V", "sensitivity")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*")  # whole name: checked with fullmatch
 #: ``--quick`` runs stop at this time (or earlier when t_final is shorter) ...
 QUICK_T_FINAL = 1.0

@@ -276,7 +276,8 @@ def simulate_design(
             x0=x0,
             c0=c0,
             options=SimOptions(**opts),
-            backend=sim.backend,
+            # always compiled: advice need not pay the numpy backend's cost (a check path)
+            backend="numba",
         )
     return RunResult(
         spec=spec,
