@@ -30,6 +30,7 @@ from ._cache import (
 )
 from ._fused import fused_source
 from ._printer import CodegenError, KernelSpec, RenderedKernel, lower_kernel
+from ._source_cache import lookup_key, read_entry, write_entry
 from ._specs import KERNEL_NAMES, dims_of, sizes_of
 
 if TYPE_CHECKING:
@@ -58,7 +59,11 @@ def _module_source(
     has_disturbance: bool,
     numba_version: str,
 ) -> tuple[str, int, int]:
-    """The text of a design module and its numbers of expressions and subexpressions."""
+    """The text of a design module and its numbers of expressions and subexpressions.
+
+    Everything read here must be in the ``inputs`` of :func:`numba_kernels`, the key
+    of the index that skips this function (``_source_cache``).
+    """
     bodies = []
     n_expr = n_sub = 0
     counts = []
@@ -270,12 +275,36 @@ def numba_kernels(
         ) from exc
     directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     scaffold = _scaffold_module(directory)
-    # Generating the source anew is cheaper than any key of what it is made from
-    # (0.08 s against 0.14 s for srepr of the specs, Ex 6.3.1): hash the text itself.
-    source, n_expr, n_sub = _module_source(design, plant, specs, has_disturbance, numba.__version__)
-    key = module_key(source, numba.__version__, CODEGEN_VERSION)
-    path = directory / f"{PREFIX}{key}.py"
-    _write(path, source)
+    # the module's file is named by the hash of its text; the index finds the file from
+    # the pickled inputs of the text (~1 ms) and so skips generating it (~0.3 s, Ex 6.3.1)
+    inputs = (
+        specs,
+        has_disturbance,
+        design.method,
+        design.plant.name,
+        plant.name,
+        plant.states,
+        plant.inputs,
+        plant.parameter_symbols,
+        design.controller_states,
+        design.reference_symbols,
+        design.gain_symbols,
+        sizes_of(design, plant),
+    )
+    lookup = lookup_key(inputs, numba.__version__)
+    hit = None if lookup is None else read_entry(directory, lookup, numba.__version__)
+    if hit is not None:
+        key, path, source = hit["key"], hit["path"], hit["source"]
+        n_expr, n_sub = hit["n_expressions"], hit["n_subexpressions"]
+    else:
+        source, n_expr, n_sub = _module_source(
+            design, plant, specs, has_disturbance, numba.__version__
+        )
+        key = module_key(source, numba.__version__, CODEGEN_VERSION)
+        path = directory / f"{PREFIX}{key}.py"
+        _write(path, source)
+        if lookup is not None:
+            write_entry(directory, lookup, numba.__version__, key, n_expr, n_sub)
     module = import_module_file(path, f"{PREFIX}{key}")
     funcs = {name: getattr(module, name) for name in KERNEL_NAMES}
     # the specialized engine: this module's own step loop, the kernels inlined (compiled
