@@ -19,16 +19,24 @@ Figures (ratios are measured in this process, against baselines run here):
 - ``batch_runs_per_second``: ``simulate_batch`` of ``--batch`` runs with random
   phat(0) (uniform +-20 % around (12, 2)), on NUMBA_NUM_THREADS threads (default:
   the machine's cores);
-- ``first_run_s``: a fresh process, a design never compiled before, from after
-  the imports to the end of the first run (load the model, analyse, synthesise,
-  generate and compile the design's kernels, integrate), default engine; the
-  machine has run adaptrack before (the generic step loop, compiled once per
-  machine, is in the cache: a first process compiled another design);
-  ``first_run_cold_machine_s`` is that first process, on an empty cache;
-- ``warm_start_s``: a second fresh process on that (now warm) cache, from after
-  the imports until the integrator has taken its first step (a run to
-  t = 1e-3); ``*_with_imports_s`` add the interpreter start and the imports
-  (sympy, numpy, numba: about 0.5 s of it);
+- start-up, each a fresh process (a child interpreter) timed from after its imports
+  (``import adaptrack`` and the ``adaptrack.sim`` / ``synthesis`` names it uses; SymPy
+  comes with them, numba does not: it is imported, and its compiled code loaded, inside
+  the timed part); ``*_with_imports_s`` add the interpreter start and the imports:
+
+  - ``first_run_empty_cache_s``: a machine that never ran adaptrack, kernel cache
+    empty, no ``adaptrack warmup``: the first run (of the theorem_3_6_1 variant)
+    compiles the shared step loop too;
+  - ``warmup_s``: ``adaptrack warmup`` (what the README's install line runs after
+    ``pip install``) on a second empty cache: it compiles the step loop;
+  - ``first_run_cold_machine_s``: the first run on that machine, set up as the
+    README says (the same theorem_3_6_1 run: load the model, analyse, synthesise,
+    generate and compile the design's kernels, integrate to t = 10);
+  - ``first_run_s``: the next process, a design never compiled before (the
+    theorem_3_4_1 mrac of the problem above);
+  - ``warm_start_s``: one more process running that design again (its kernels in
+    the cache), until the integrator has taken its first step (a run to t = 1e-3);
+  - ``import_s``: ``import adaptrack`` alone (its layers load on first use);
 - the compiled floor (``floor.py``: the same closed loop typed by hand in numba,
   minimal SciPy-identical RK45 / DOP853 loops, final state only), on its problem
   (P1(0) = 10 I): ``floor_rk45_ms``, ``floor_dop853_ms``,
@@ -89,6 +97,61 @@ print(json.dumps({{"after_imports_s": t1 - t0, "with_imports_s": time.time() - t
 """
 
 
+def _warmup(cache_dir: str) -> float:
+    """Seconds of ``adaptrack warmup`` into ``cache_dir`` (a fresh process)."""
+    env = {**os.environ, "ADAPTRACK_CACHE_DIR": cache_dir}
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "adaptrack", "warmup"], check=True, capture_output=True, env=env
+    )
+    return time.perf_counter() - start
+
+
+def _import_s() -> float:
+    """Seconds of ``import adaptrack`` in a fresh process (the least of three)."""
+    code = "import time; t = time.perf_counter(); import adaptrack; print(time.perf_counter() - t)"
+    runs = [
+        float(
+            subprocess.run(
+                [sys.executable, "-c", code], check=True, capture_output=True, text=True
+            ).stdout
+        )
+        for _ in range(3)
+    ]
+    return min(runs)
+
+
+def startup(log) -> dict:
+    """The start-up figures (module docstring), each from fresh processes."""
+    with tempfile.TemporaryDirectory(prefix="adaptrack-bench-") as cache:
+        empty = _child(cache, T_FINAL, "theorem_3_6_1")  # no warmup: compiles the step loop
+    with tempfile.TemporaryDirectory(prefix="adaptrack-bench-") as cache:
+        warmup_s = _warmup(cache)
+        machine = _child(cache, T_FINAL, "theorem_3_6_1")  # the README's machine, first run
+        cold = _child(cache, T_FINAL)  # a new design
+        warm = _child(cache, 1e-3)  # that design again
+    figures = dict(
+        import_s=_import_s(),
+        first_run_empty_cache_s=empty["after_imports_s"],
+        first_run_empty_cache_with_imports_s=empty["with_imports_s"],
+        warmup_s=warmup_s,
+        first_run_cold_machine_s=machine["after_imports_s"],
+        first_run_cold_machine_with_imports_s=machine["with_imports_s"],
+        first_run_s=cold["after_imports_s"],
+        first_run_with_imports_s=cold["with_imports_s"],
+        warm_start_s=warm["after_imports_s"],
+        warm_start_with_imports_s=warm["with_imports_s"],
+    )
+    log(
+        f"import adaptrack {figures['import_s']:.3f} s; first run on an empty cache "
+        f"{empty['after_imports_s']:.2f} s; adaptrack warmup {warmup_s:.1f} s, then the first "
+        f"run {machine['after_imports_s']:.2f} s; a new design {cold['after_imports_s']:.2f} s "
+        f"after imports ({cold['with_imports_s']:.2f} s with them); warm start to the first "
+        f"step {warm['after_imports_s']:.2f} s ({warm['with_imports_s']:.2f} s)"
+    )
+    return figures
+
+
 def _child(cache_dir: str, t_final: float, variant: str = "theorem_3_4_1") -> dict:
     code = _CHILD.format(gamma=GAMMA, p0=P0, a0=A0, t_final=t_final, rtol=RTOL, atol=ATOL)
     start = time.time()
@@ -113,23 +176,7 @@ def measure(repeats: int, batch: int, log) -> dict:
         "python": platform.python_version(),
         "machine": platform.processor() or platform.machine(),
     }
-    with tempfile.TemporaryDirectory(prefix="adaptrack-bench-") as cache:
-        machine = _child(cache, T_FINAL, "theorem_3_6_1")  # another design, empty cache
-        cold = _child(cache, T_FINAL)
-        warm = _child(cache, 1e-3)
-    result.update(
-        first_run_s=cold["after_imports_s"],
-        first_run_with_imports_s=cold["with_imports_s"],
-        first_run_cold_machine_s=machine["after_imports_s"],
-        warm_start_s=warm["after_imports_s"],
-        warm_start_with_imports_s=warm["with_imports_s"],
-    )
-    log(
-        f"first run of a new design: {cold['after_imports_s']:.2f} s after imports "
-        f"({cold['with_imports_s']:.2f} s with them; on an empty cache, step loop "
-        f"included: {machine['after_imports_s']:.2f} s); warm start to the first step: "
-        f"{warm['after_imports_s']:.2f} s ({warm['with_imports_s']:.2f} s)"
-    )
+    result.update(startup(log))
 
     plant = load_model("ex6_3_1")
     design = mrac(plant, poles=(-10.0,) * 4, Gamma=GAMMA, P0=P0, a0=A0, phat0=tuple(PHAT0))
@@ -334,9 +381,12 @@ def main() -> None:
     ap.add_argument("--json", action="store_true", help="print one JSON object (only)")
     ap.add_argument("--repeats", type=int, default=3, help="repeats of each baseline")
     ap.add_argument("--batch", type=int, default=1000, help="runs in the batch")
+    ap.add_argument(
+        "--startup", action="store_true", help="only the start-up figures (fresh processes)"
+    )
     args = ap.parse_args()
     log = (lambda msg: print(msg, file=sys.stderr)) if args.json else print
-    result = measure(args.repeats, args.batch, log)
+    result = startup(log) if args.startup else measure(args.repeats, args.batch, log)
     if args.json:
         print(json.dumps(result, indent=1))
     else:
@@ -344,12 +394,16 @@ def main() -> None:
             "single_speedup_vs_python_control",
             "single_speedup_vs_solve_ivp_numpy",
             "batch_runs_per_second",
+            "import_s",
+            "first_run_cold_machine_s",
             "first_run_s",
             "warm_start_s",
             "ratio_to_floor",
             "batch_ratio_to_floor",
             "batch_thread_scaling",
         ):
+            if key not in result:  # --startup
+                continue
             value = result[key]
             print(f"{key}: {'n/a' if value is None else f'{value:.3g}'}")
 

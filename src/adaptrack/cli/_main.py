@@ -10,6 +10,7 @@ Commands
 ``reproduce``          run every bundled scenario: one HTML report, claims.json, plants.md
 ``sweep SCENARIO``     run or resume a scenario's ``[sweep]`` into ``--out/<name>/`` (Parquet)
 ``export SCENARIO``    write a scenario's controller as C99 or Python code (``--lang``, ``--out``)
+``warmup``             compile the shared step loop into the kernel cache (once, after install)
 
 Progress (one line per simulated run) goes to stderr, results to stdout; when
 stderr is a terminal a progress bar (tqdm) also shows the runs done, their rate and
@@ -104,6 +105,13 @@ def _parser() -> argparse.ArgumentParser:
     add_robustness_parser(sub)
     add_sweep_parser(sub)
     _export.add_parser(sub)
+    w = sub.add_parser("warmup", help="compile the shared step loop (once per machine, ~10 s)")
+    w.add_argument(
+        "--all", action="store_true", help="also DOP853 and the parallel batches (minutes)"
+    )
+    w.add_argument(
+        "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks on errors"
+    )
     return p
 
 
@@ -368,6 +376,19 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _warmup(args: argparse.Namespace) -> int:
+    import time
+
+    from ..codegen import default_cache_dir, warmup
+
+    start = time.perf_counter()
+    files = warmup(everything=args.all)
+    for f in files:
+        print(f"ready: {f}")
+    print(f"kernel cache {default_cache_dir()} ready in {time.perf_counter() - start:.1f} s")
+    return EXIT_OK
+
+
 def _one_line_warnings(message, category, filename, lineno, file=None, line=None) -> None:
     print(f"adaptrack: warning: {one_line(message, _MAX_MESSAGE)}", file=sys.stderr)
 
@@ -416,6 +437,7 @@ def _main(argv: Sequence[str] | None) -> int:
         "robustness": robustness_command,
         "sweep": sweep_command,
         "export": _export.run,
+        "warmup": _warmup,
     }
     handler = handlers[args.command]
     try:

@@ -10,6 +10,7 @@ from ._compile import compile_kernels as compile_kernels
 from ._engine import STATUS_CODES as STATUS_CODES
 from ._kernels import Integrator as Integrator
 from ._kernels import Kernels as Kernels
+from ._numba_backend import warmup as warmup
 from ._printer import CodegenError as CodegenError
 from ._specs import TIME as TIME
 
@@ -23,4 +24,5 @@ __all__ = [
     "Kernels",
     "compile_kernels",
     "default_cache_dir",
+    "warmup",
 ]

@@ -11,6 +11,7 @@ one per adaptrack version: compiled once per machine, shared by every design.
 from __future__ import annotations
 
 import functools
+import sys
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -37,7 +38,7 @@ if TYPE_CHECKING:
     from ..model import Plant
     from ..synthesis._design import Design
 
-__all__ = ["numba_kernels"]
+__all__ = ["numba_kernels", "warmup"]
 
 
 def _write(path: Path, source: str) -> None:
@@ -212,23 +213,72 @@ class _LazyBatch:
         self.signatures: list = []  # numba-like: empty until the batch kernel is loaded
 
     def __call__(self, *args: Any) -> Any:
-        if self._final:  # final states and metrics only
-            stem, text = "batch_final", _engine.text("final") + _engine.text("generic_final")
-            entry_name = "scaffold_integrate_batch_final"
-        else:
-            stem, text = "batch", _engine.text("batch") + _engine.text("generic_batch")
-            entry_name = "scaffold_integrate_batch"
-        if self._method == "DOP853":
-            scaffold = _scaffold_d8_module(self._directory)
-            text, stem, entry_name = _engine.dop853(text), stem + "_d8", entry_name + "_d8"
-            imports = f"from {scaffold.__name__} import _evaluate_rows, _integrate_d8"
-        else:
-            scaffold = _scaffold_module(self._directory)
-            imports = f"from {scaffold.__name__} import _evaluate_rows, _integrate"
-        module = _support_module(self._directory, stem, text, imports)
-        entry = getattr(module, entry_name)
+        entry = _batch_entry(self._directory, self._method, self._final)
         self.signatures = entry.signatures
         return entry(*self._fns, self._dims, *args)
+
+
+def _batch_entry(directory: Path, method: str, final: bool) -> Any:
+    """The generic parallel batch of ``method`` (grid or ``final`` output), compiled on import."""
+    if final:  # final states and metrics only
+        stem, text = "batch_final", _engine.text("final") + _engine.text("generic_final")
+        entry_name = "scaffold_integrate_batch_final"
+    else:
+        stem, text = "batch", _engine.text("batch") + _engine.text("generic_batch")
+        entry_name = "scaffold_integrate_batch"
+    if method == "DOP853":
+        scaffold = _scaffold_d8_module(directory)
+        text, stem, entry_name = _engine.dop853(text), stem + "_d8", entry_name + "_d8"
+        imports = f"from {scaffold.__name__} import _evaluate_rows, _integrate_d8"
+    else:
+        scaffold = _scaffold_module(directory)
+        imports = f"from {scaffold.__name__} import _evaluate_rows, _integrate"
+    return getattr(_support_module(directory, stem, text, imports), entry_name)
+
+
+def warmup(cache_dir: str | Path | None = None, *, everything: bool = False) -> tuple[Path, ...]:
+    """Compile the design-independent step loops into the kernel cache; return their files.
+
+    A run's step loop (the generic engine, shared by every design) is compiled once
+    per machine, ~8 s; this does it ahead of the first run (``adaptrack warmup``,
+    after installing). Modules already compiled are loaded, not compiled again.
+
+    Parameters
+    ----------
+    cache_dir
+        The kernel cache folder; default ``$ADAPTRACK_CACHE_DIR`` or
+        ``~/.cache/adaptrack/kernels``.
+    everything
+        Also the DOP853 step loop and the four parallel batches (grid and final
+        output, RK45 and DOP853), which only ``method="DOP853"`` runs and
+        ``simulate_batch`` use (a minute or more); default only what a default
+        ``simulate`` needs (RK45: the step loop and the output evaluation).
+
+    Returns
+    -------
+    tuple of Path
+        The module files compiled or found, in the order above.
+
+    Raises
+    ------
+    CacheFolderError
+        When the folder is not private to the user.
+    CodegenError
+        When numba is missing or the folder cannot be written.
+    """
+    try:
+        import numba  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - numba is installed where we test
+        raise CodegenError("warmup needs the numba package (pip install numba)") from exc
+    directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    modules = [_scaffold_module(directory)]
+    if everything:
+        modules.append(_scaffold_d8_module(directory))
+        for method in _engine.METHODS:
+            for final in (False, True):
+                entry = _batch_entry(directory, method, final)
+                modules.append(sys.modules[entry.py_func.__module__])
+    return tuple(Path(str(m.__file__)) for m in modules)
 
 
 class _LazyIntegrate:

@@ -1,9 +1,10 @@
-"""The index from a design's generated-module inputs to its module file (warm starts).
+"""Start-up: the index from a design's module inputs to its file, warmup, a light import.
 
 A hit must give the module a miss would generate (so the same compiled code and the
 same numbers bit for bit, also in another process with another hash seed); a corrupted,
 foreign-version or dangling entry is ignored and rebuilt; parallel writers leave whole
-entries only.
+entries only. ``adaptrack warmup`` compiles the very step loop a run then uses, and
+``import adaptrack`` loads none of the heavy libraries (its layers load on first use).
 """
 
 from __future__ import annotations
@@ -197,3 +198,74 @@ def test_parallel_writers_leave_whole_entries(tmp_path):
     # os.replace is atomic: a reader sees the whole entry every time (never a torn one)
     assert all(s is not None and s["key"] == name for s in seen)
     assert not list(tmp_path.glob("*.tmp"))
+
+
+# ---- adaptrack warmup: the step loop a default run uses, compiled ahead ----------------------
+
+
+def test_warmup_compiles_the_step_loop_a_run_uses(monkeypatch, capsys):
+    from adaptrack.cli import main
+    from adaptrack.codegen import warmup
+
+    folder = Path(cache_dir())
+    (scaffold,) = warmup(folder)
+    design, ref = scalar_adaptive()
+    _fresh_memo(monkeypatch)
+    run = simulate(design, reference=ref, cache_dir=folder, **RUN)
+    assert run.ok
+    from adaptrack.sim._setup import setup_run
+
+    used = setup_run(design, None, ref, 2.0, None, RUN["options"], "numba", folder)
+    assert Path(used.kernels.integrate.func.py_func.__globals__["__file__"]) == scaffold
+    # numba kept the machine code next to it: a later process loads instead of compiling
+    assert list((folder / "__pycache__").glob(f"{scaffold.stem}.scaffold_integrate-*.nbi"))
+    monkeypatch.setenv("ADAPTRACK_CACHE_DIR", str(folder))
+    assert main(["warmup"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == f"ready: {scaffold}"
+    assert out[-1].startswith(f"kernel cache {folder} ready in ")
+
+
+def test_warmup_refuses_a_shared_folder_in_one_line(tmp_path, monkeypatch, capsys):
+    from adaptrack.cli import main
+
+    shared = tmp_path / "shared"
+    shared.mkdir(mode=0o777)
+    shared.chmod(0o777)
+    monkeypatch.setenv("ADAPTRACK_CACHE_DIR", str(shared))
+    assert main(["warmup"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is writable by others" in err[0]
+
+
+@pytest.mark.heavy
+def test_warmup_everything_compiles_every_shared_module(tmp_path):
+    from adaptrack.codegen import warmup
+
+    files = warmup(tmp_path / "k", everything=True)
+    stems = [f.stem.rsplit("_", 1)[0] for f in files]
+    assert stems == [
+        "adaptrack_scaffold",
+        "adaptrack_scaffold_d8",
+        "adaptrack_batch",
+        "adaptrack_batch_final",
+        "adaptrack_batch_d8",
+        "adaptrack_batch_final_d8",
+    ]
+
+
+# ---- import adaptrack stays light ------------------------------------------------------------
+
+
+def test_import_adaptrack_loads_neither_sympy_nor_numba_nor_scipy():
+    src = str(Path(_compile.__file__).resolve().parents[2])
+    heavy = "('sympy', 'numba', 'scipy', 'llvmlite')"
+    code = f"import adaptrack, sys; print(sorted(m for m in {heavy} if m in sys.modules))"
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "PYTHONPATH": src},
+    )
+    assert out.stdout.strip() == "[]"
