@@ -37,6 +37,8 @@ Figures (ratios are measured in this process, against baselines run here):
   - ``warm_start_s``: one more process running that design again (its kernels in
     the cache), until the integrator has taken its first step (a run to t = 1e-3);
   - ``import_s``: ``import adaptrack`` alone (its layers load on first use);
+  - ``*_cpu_s``: the CPU time of the same processes after their imports (on a machine
+    shared with other work, the wall times grow with its load and these much less);
 - the compiled floor (``floor.py``: the same closed loop typed by hand in numba,
   minimal SciPy-identical RK45 / DOP853 loops, final state only), on its problem
   (P1(0) = 10 I): ``floor_rk45_ms``, ``floor_dop853_ms``,
@@ -85,7 +87,7 @@ import adaptrack
 from adaptrack import analyze, load_model
 from adaptrack.sim import SimOptions, simulate
 from adaptrack.synthesis import mrac, sinusoid
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 plant = load_model("ex6_3_1")
 design = mrac(plant, poles=(-10.0,) * 4, Gamma={gamma}, P0={p0}, a0={a0},
               phat0=(12.0, 2.0), analysis=analyze(plant), variant=sys.argv[3])
@@ -93,6 +95,7 @@ tr = simulate(design, reference=sinusoid(1.0, 8.0), t_final={t_final}, x0=(0, 0,
               options=SimOptions(rtol={rtol}, atol={atol}), cache_dir=sys.argv[1])
 t1 = time.perf_counter()
 print(json.dumps({{"after_imports_s": t1 - t0, "with_imports_s": time.time() - t_start,
+                  "after_imports_cpu_s": time.process_time() - c0,
                   "status": tr.status.name, "nsteps": tr.nsteps}}))
 """
 
@@ -141,6 +144,10 @@ def startup(log) -> dict:
         first_run_with_imports_s=cold["with_imports_s"],
         warm_start_s=warm["after_imports_s"],
         warm_start_with_imports_s=warm["with_imports_s"],
+        first_run_empty_cache_cpu_s=empty["after_imports_cpu_s"],
+        first_run_cold_machine_cpu_s=machine["after_imports_cpu_s"],
+        first_run_cpu_s=cold["after_imports_cpu_s"],
+        warm_start_cpu_s=warm["after_imports_cpu_s"],
     )
     log(
         f"import adaptrack {figures['import_s']:.3f} s; first run on an empty cache "
