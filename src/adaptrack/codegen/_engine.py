@@ -25,10 +25,11 @@ when it compiles. Each file's text below its :data:`MARKER` line is used.
 - ``batch.py``: N runs in parallel (``prange``) for both; ``final.py``,
   ``generic_final.py``: the same keeping only final states and metrics computed
   in the threads (``output="final"`` of ``adaptrack.sim``);
-- ``dop853.py``: what DOP853 changes (its 12-stage step, error norm and 7th-order
-  dense output, as ``scipy.integrate.DOP853``); :func:`dop853` makes the DOP853
-  copies of the method-independent functions (``_step``, ``_integrate``, the batch
-  and the entry points), their names mapped by :data:`DOP853_NAMES`;
+- ``dop853.py``: what DOP853 changes (its 12-stage step, error estimates and
+  7th-order dense output, as ``scipy.integrate.DOP853``); :func:`dop853` makes the
+  DOP853 copies of the functions written once over the method's names (the error
+  norm, the grid fill, the step control and the run loop, the batch and the entry
+  points), their names mapped by :data:`DOP853_NAMES`;
 - ``compose.py``: the closed loop over the separate kernels (the NumPy backend,
   which executes the same text with identity decorators and ``prange = range``;
   the numba backend generates the same functions with the kernel bodies inlined,
@@ -61,6 +62,7 @@ __all__ = [
     "DOP853_NAMES",
     "MARKER",
     "METHODS",
+    "METHOD_DEPENDENT",
     "STATUS_CODES",
     "bind",
     "dop853",
@@ -183,7 +185,11 @@ DOP853_NAMES = {
     "_rk_step": "_rk_step_d8",
     "_error_norm": "_error_norm_d8",
     "_fill": "_fill_d8",
+    "_dense_coefficients": "_dense_coefficients_d8",
+    "_dense_state": "_dense_state_d8",
     "_step": "_step_d8",
+    "_start": "_start_d8",
+    "_advance": "_advance_d8",
     "_integrate": "_integrate_d8",
     "_run_batch": "_run_batch_d8",
     "_run_batch_final": "_run_batch_final_d8",
@@ -196,6 +202,10 @@ DOP853_NAMES = {
     "_RK_STAGE_EVALS": "_D8_STAGE_EVALS",
     "_RK_DENSE_EVALS": "_D8_DENSE_EVALS",
     "_RK_INITIAL_EXPONENT": "_D8_INITIAL_EXPONENT",
+    "_RK_E": "_D8_E5",
+    "_RK_E3": "_D8_E3",
+    "_RK_ERROR_ROWS": "_D8_ERROR_ROWS",
+    "_RK_TWO_ESTIMATES": "_D8_TWO_ESTIMATES",
     "scaffold_integrate": "scaffold_integrate_d8",
     "scaffold_integrate_batch": "scaffold_integrate_batch_d8",
     "integrate": "integrate_d8",
@@ -238,12 +248,17 @@ def dop853(source: str) -> str:
     return ast.unparse(_Rename(DOP853_NAMES).visit(ast.parse(source))) + "\n"
 
 
+#: the functions of ``steps.py`` that call a method's functions or read its constants
+#: (the DOP853 step loop holds copies of them, :func:`dop853_loop`)
+METHOD_DEPENDENT = ("_error_norm", "_fill", "_step", "_start", "_advance", "_integrate")
+
+
 def dop853_loop() -> str:
-    """DOP853's step loop: ``dop853.py`` and the DOP853 copies of ``_step``, ``_integrate``.
+    """DOP853's step loop: ``dop853.py`` and the DOP853 copies of :data:`METHOD_DEPENDENT`.
 
     Placed after the text of ``steps.py`` (whose shared helpers it calls).
     """
-    return text("dop853") + dop853(functions("steps", "_step", "_integrate"))
+    return text("dop853") + dop853(functions("steps", *METHOD_DEPENDENT))
 
 
 def dop853_specialized() -> str:

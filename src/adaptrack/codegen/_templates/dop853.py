@@ -1,17 +1,17 @@
 """The closed-loop step loop's DOP853: Dormand-Prince 8(5,3) with SciPy's step control.
 
 The functions of ``steps.py`` that do not depend on the method (the events, the
-initial step, the run loop ``_integrate``, the batch) are reused: the generated
-modules hold copies of ``_step`` and ``_integrate`` with their method names mapped
-to the ones below (``adaptrack.codegen._engine.DOP853_NAMES``). What is here is
-what differs from RK45, each as ``scipy.integrate.DOP853`` computes it: the
-12-stage step (``rk_step``), the error norm (``DOP853._estimate_error_norm``:
-the 5th- and 3rd-order estimates combined), the error exponent -1/8, and the
-7th-order dense output (three more stages, ``DOP853._dense_output_impl`` and
-``Dop853DenseOutput``) on the grid points of a step.
+initial step, the run loop, the grid fill, the error norm, the batch) are reused:
+the generated modules hold copies of those that call a method's function or read
+its constants, with the method names mapped to the ones below
+(``adaptrack.codegen._engine.DOP853_NAMES``). What is here is what differs from
+RK45, each as ``scipy.integrate.DOP853`` computes it: the 12-stage step
+(``rk_step``), the error estimates E5 and E3 (combined by ``_error_norm`` as
+``DOP853._estimate_error_norm``), the error exponent -1/8, and the 7th-order dense
+output (three more stages, ``DOP853._dense_output_impl`` and ``Dop853DenseOutput``)
+on the grid points of a step.
 """
 
-import math
 
 import numpy as np
 
@@ -452,6 +452,9 @@ _D8_STAGE_EVALS = 12  # rhs evaluations of one step attempt
 _D8_DENSE_EVALS = 3  # the extra stages of the dense output of a step with grid points
 _D8_ERROR_EXPONENT = -1.0 / 8.0  # -1 / (error estimator order 7 + 1)
 _D8_INITIAL_EXPONENT = 1.0 / 8.0  # select_initial_step for error estimator order 7
+# _error_norm's estimates: E5 and E3 on rows 0-12 of K, combined
+_D8_ERROR_ROWS = 13
+_D8_TWO_ESTIMATES = True
 
 
 @_ijit
@@ -493,64 +496,14 @@ def _rk_step_d8(rhs, t, h, y, K, y_stage, y_new, p, d, hold, u_held, u_min, u_ma
 
 
 @_ijit
-def _error_norm_d8(K, h, y, y_new, rtol, atol):
-    """DOP853._estimate_error_norm: |h| |e5|^2 / sqrt((|e5|^2 + 0.01 |e3|^2) n)."""
-    n = y.shape[0]
-    s5 = 0.0
-    s3 = 0.0
-    for i in range(n):
-        e5 = 0.0
-        e3 = 0.0
-        for q in range(_D8_LAST + 1):
-            e5 += K[q * n + i] * _D8_E5[q]
-            e3 += K[q * n + i] * _D8_E3[q]
-        ay = abs(y[i])
-        ayn = abs(y_new[i])
-        sc = atol[i] + (ayn if ayn > ay else ay) * rtol
-        s5 += (e5 / sc) ** 2
-        s3 += (e3 / sc) ** 2
-    if s5 == 0.0 and s3 == 0.0:
-        return 0.0
-    return abs(h) * s5 / math.sqrt((s5 + 0.01 * s3) * n)
-
-
-@_ijit
-def _fill_d8(
-    rhs,
-    control,
-    N_U,
-    j,
-    t_eval,
-    t_old,
-    h,
-    t_new,
-    inclusive,
-    y,
-    y_new,
-    y_stage,
-    K,
-    Q,
-    p,
-    hold,
-    u_held,
-    d,
-    u_min,
-    u_max,
-    wk,
-    X_out,
-    U_out,
-    xd,
-    ud,
+def _dense_coefficients_d8(
+    rhs, t_old, h, y, y_new, y_stage, K, Q, p, d, hold, u_held, u_min, u_max, wk, xd
 ):
-    """DOP853's dense output on the grid points of [t_old, t_new) (or ] when inclusive).
+    """DOP853's dense output of the step from t_old: three more stages, then Q = F (n x 7).
 
-    Only a step with grid points pays for the three extra stages (as solve_ivp, which
-    builds the interpolant only then); Q (n x 7) holds its rows F, xd is scratch.
+    As DOP853._dense_output_impl; xd is scratch for the stage sums.
     """
     n = y.shape[0]
-    n_eval = t_eval.shape[0]
-    if j >= n_eval or not (t_eval[j] < t_new or (inclusive and t_eval[j] <= t_new)):
-        return j
     for s in range(_D8_LAST + 1, _D8_ROWS):
         _stage_sum_d8(K, s, n, xd)
         for i in range(n):
@@ -567,24 +520,17 @@ def _fill_d8(
             for q in range(_D8_ROWS):
                 acc += _D8_D[r, q] * K[q * n + i]
             Q[i, 3 + r] = h * acc
-    while j < n_eval and (t_eval[j] < t_new or (inclusive and t_eval[j] <= t_new)):
-        x = (t_eval[j] - t_old) / h
-        for i in range(n):
-            v = 0.0
-            for m in range(_D8_DENSE):  # Dop853DenseOutput: F reversed, x and 1 - x
-                v += Q[i, _D8_DENSE - 1 - m]
-                if m % 2 == 0:
-                    v *= x
-                else:
-                    v *= 1 - x
-            xd[i] = v + y[i]
-            X_out[j, i] = xd[i]
-        if hold:
-            for i in range(N_U):
-                U_out[j, i] = u_held[i]
-        else:
-            control(t_eval[j], xd, d, u_min, u_max, wk, ud)
-            for i in range(N_U):
-                U_out[j, i] = ud[i]
-        j += 1
-    return j
+
+
+@_ijit
+def _dense_state_d8(Q, h, x, y, xd):
+    """DOP853's dense state at x = (t - t_old) / h (Dop853DenseOutput: F reversed, x, 1 - x)."""
+    for i in range(y.shape[0]):
+        v = 0.0
+        for m in range(_D8_DENSE):
+            v += Q[i, _D8_DENSE - 1 - m]
+            if m % 2 == 0:
+                v *= x
+            else:
+                v *= 1 - x
+        xd[i] = v + y[i]

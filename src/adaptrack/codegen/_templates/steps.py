@@ -89,12 +89,6 @@ _B2 = _RK_B[2]
 _B3 = _RK_B[3]
 _B4 = _RK_B[4]
 _B5 = _RK_B[5]
-_E0 = _RK_E[0]
-_E2 = _RK_E[2]
-_E3 = _RK_E[3]
-_E4 = _RK_E[4]
-_E5 = _RK_E[5]
-_E6 = _RK_E[6]
 _SAFETY = 0.9
 _MIN_FACTOR = 0.2
 _MAX_FACTOR = 10.0
@@ -106,6 +100,10 @@ _RK_DENSE = 4  # columns of the dense output's Q
 _RK_STAGE_EVALS = 6  # rhs evaluations of one step attempt
 _RK_DENSE_EVALS = 0  # rhs evaluations of the dense output of a step with grid points
 _RK_INITIAL_EXPONENT = 1.0 / 5.0  # select_initial_step: 1 / (error estimator order + 1)
+# the error estimate(s) of _error_norm: RK45 has one (E, on rows 0-6 of K); DOP853 two
+_RK_ERROR_ROWS = 7
+_RK_E3 = np.zeros(7)  # no second estimate
+_RK_TWO_ESTIMATES = False
 
 # aux[] slots written by integrate (read by adaptrack.sim for the reason line)
 AUX_H = 0  # last step size tried
@@ -313,24 +311,77 @@ def _rk_step(rhs, t, h, y, K, y_stage, y_new, p, d, hold, u_held, u_min, u_max, 
 
 @_ijit
 def _error_norm(K, h, y, y_new, rtol, atol):
-    """RMS of (h K^T E) / (atol + rtol max(|y|, |y_new|)), as RK45._estimate_error_norm."""
+    """The step's error norm from the method's error estimate(s) (rows of K times E).
+
+    RK45 (one estimate E): the RMS of h K^T E / (atol + rtol max(|y|, |y_new|)), as
+    RK45._estimate_error_norm. DOP853 (E5 and E3): |h| |e5|^2 / sqrt((|e5|^2 +
+    0.01 |e3|^2) n), as DOP853._estimate_error_norm. The coefficients are module
+    constants (the DOP853 copy of this function reads DOP853's), so the zero entries
+    and the untaken branch cost nothing; the terms are added in the order of q.
+    """
     n = y.shape[0]
-    ss = 0.0
+    s5 = 0.0
+    s3 = 0.0
     for i in range(n):
-        acc = (
-            K[i] * _E0
-            + K[2 * n + i] * _E2
-            + K[3 * n + i] * _E3
-            + K[4 * n + i] * _E4
-            + K[5 * n + i] * _E5
-            + K[6 * n + i] * _E6
-        )
+        e5 = 0.0
+        e3 = 0.0
+        for q in range(_RK_ERROR_ROWS):
+            if _RK_E[q] != 0.0:
+                e5 += K[q * n + i] * _RK_E[q]
+            if _RK_E3[q] != 0.0:
+                e3 += K[q * n + i] * _RK_E3[q]
         ay = abs(y[i])
         ayn = abs(y_new[i])
         sc = atol[i] + (ayn if ayn > ay else ay) * rtol
-        e = acc * h / sc
-        ss += e * e
-    return math.sqrt(ss) / n**0.5
+        if _RK_TWO_ESTIMATES:
+            s5 += (e5 / sc) ** 2
+            s3 += (e3 / sc) ** 2
+        else:
+            e = e5 * h / sc
+            s5 += e * e
+    if not _RK_TWO_ESTIMATES:
+        return math.sqrt(s5) / n**0.5
+    if s5 == 0.0 and s3 == 0.0:
+        return 0.0
+    return abs(h) * s5 / math.sqrt((s5 + 0.01 * s3) * n)
+
+
+@_ijit
+def _dense_coefficients(
+    rhs, t_old, h, y, y_new, y_stage, K, Q, p, d, hold, u_held, u_min, u_max, wk, xd
+):
+    """RK45's dense output of the step from t_old: Q = K^T P (n x 4, the quartic's).
+
+    The arguments are those DOP853's version needs for its extra stages (unused here).
+    """
+    n = y.shape[0]
+    for m in range(4):
+        p0 = _RK_P[0, m]
+        p2 = _RK_P[2, m]
+        p3 = _RK_P[3, m]
+        p4 = _RK_P[4, m]
+        p5 = _RK_P[5, m]
+        p6 = _RK_P[6, m]
+        for i in range(n):  # row 1 of P is zero; the order of the terms is the loop's
+            Q[i, m] = (
+                K[i] * p0
+                + K[2 * n + i] * p2
+                + K[3 * n + i] * p3
+                + K[4 * n + i] * p4
+                + K[5 * n + i] * p5
+                + K[6 * n + i] * p6
+            )
+
+
+@_ijit
+def _dense_state(Q, h, x, y, xd):
+    """RK45's dense state at x = (t - t_old) / h of the step: xd = y + h Q (x, x^2, x^3, x^4)."""
+    x1 = x
+    x2 = x1 * x1
+    x3 = x2 * x1
+    x4 = x3 * x1
+    for i in range(y.shape[0]):
+        xd[i] = h * (Q[i, 0] * x1 + Q[i, 1] * x2 + Q[i, 2] * x3 + Q[i, 3] * x4) + y[i]
 
 
 @_ijit
@@ -361,37 +412,24 @@ def _fill(
     xd,
     ud,
 ):
-    """Dense output (RK45's quartic, Q = K^T P) on the grid points of [t_old, t_new)
-    (or [t_old, t_new] when inclusive); returns the next grid index. xd (n) and
-    ud (N_U) are scratch: the dense state and the input sampled there. rhs, y_new,
-    y_stage and p are unused (the signature of DOP853's _fill_d8, which needs them)."""
+    """The dense output on the grid points of [t_old, t_new) (or ] when inclusive).
+
+    Returns the next grid index. Only a step with grid points builds its interpolant
+    (``_dense_coefficients`` into Q: DOP853's costs three more stages, as solve_ivp,
+    which builds it only then); ``_dense_state`` evaluates it into xd, and ud (N_U)
+    takes the input sampled there. Both are the method's (DOP853's copy of this
+    function calls DOP853's).
+    """
     n = y.shape[0]
     n_eval = t_eval.shape[0]
-    if j >= n_eval or t_eval[j] > t_new:
+    if j >= n_eval or not (t_eval[j] < t_new or (inclusive and t_eval[j] <= t_new)):
         return j
-    for m in range(4):
-        p0 = _RK_P[0, m]
-        p2 = _RK_P[2, m]
-        p3 = _RK_P[3, m]
-        p4 = _RK_P[4, m]
-        p5 = _RK_P[5, m]
-        p6 = _RK_P[6, m]
-        for i in range(n):  # row 1 of P is zero; the order of the terms is the loop's
-            Q[i, m] = (
-                K[i] * p0
-                + K[2 * n + i] * p2
-                + K[3 * n + i] * p3
-                + K[4 * n + i] * p4
-                + K[5 * n + i] * p5
-                + K[6 * n + i] * p6
-            )
+    _dense_coefficients(
+        rhs, t_old, h, y, y_new, y_stage, K, Q, p, d, hold, u_held, u_min, u_max, wk, xd
+    )
     while j < n_eval and (t_eval[j] < t_new or (inclusive and t_eval[j] <= t_new)):
-        x1 = (t_eval[j] - t_old) / h
-        x2 = x1 * x1
-        x3 = x2 * x1
-        x4 = x3 * x1
+        _dense_state(Q, h, (t_eval[j] - t_old) / h, y, xd)
         for i in range(n):
-            xd[i] = h * (Q[i, 0] * x1 + Q[i, 1] * x2 + Q[i, 2] * x3 + Q[i, 3] * x4) + y[i]
             X_out[j, i] = xd[i]
         if hold:
             for i in range(N_U):
@@ -507,34 +545,146 @@ def _step(
         rejected = True
 
 
+@_ijit
+def _start(
+    rhs, control, guard, stops, dims, t0, t_final, y, p, d, rtol, atol, max_step, first_step,
+    Ts, u_min, u_max, state_bound, guard_min, K, y_new, y_stage, wk, u_held, s0, sv, counts,
+    aux,
+):  # fmt: skip
+    """The run's start at (t0, y): (status, t_end, last, g_prev, h_abs).
+
+    The first sample interval [t0, t_end] (``last`` when it ends at t_final), the
+    held input under a hold, K_0 = f(t0, y), the stop functions at t0 into s0, the
+    stop tests there and the first step (``select_initial_step`` unless first_step
+    > 0). A non-OK status: the run stops at t0.
+    """
+    n = y.shape[0]
+    hold = Ts > 0.0
+    t_end = t_final
+    last = True
+    if hold:
+        t_end = t0 + Ts
+        last = t_end >= t_final - 1e-9 * Ts
+        if last:
+            t_end = t_final
+        control(t0, y, d, u_min, u_max, wk, u_held)
+    rhs(t0, y, p, d, hold, u_held, u_min, u_max, wk, K, np.int64(0))
+    counts[C_NFEV] += 1
+    g_prev = 0.0
+    if dims[5] > 0:
+        stops(t0, y, s0)
+    if not _all_finite_at(K, 0, n):
+        status = ST_NON_FINITE
+    else:
+        status, g_prev = _events(
+            guard, stops, dims, t0, y, d, state_bound, guard_min, 0.0, wk, s0, sv, aux
+        )
+    if status != ST_OK:
+        return status, t_end, last, g_prev, 0.0
+    if first_step > 0.0:
+        h_abs = first_step
+    else:
+        h_abs = _initial_step(
+            rhs, t0, y, K, t_end, max_step, rtol, atol, p, d, hold, u_held, u_min, u_max, wk,
+            y_new, y_stage, _RK_INITIAL_EXPONENT,
+        )  # fmt: skip
+        counts[C_NFEV] += 1
+    return status, t_end, last, g_prev, h_abs
+
+
+@_ijit
+def _advance(
+    rhs, control, guard, stops, dims, t0, t_final, t_eval, rtol, atol, max_step, Ts, u_min,
+    u_max, state_bound, guard_min, max_steps, X_out, U_out, X_last, aux, t_end, last, g_prev,
+    h_abs, y, y_new, y_stage, K, Q, p, d, xd, ud, wk, u_held, s0, sv, counts,
+):  # fmt: skip
+    """The run's steps from t0 (after _start) on: (status, t, j, k).
+
+    Adaptive steps inside each sample interval [t, t_end] (never across a sample
+    instant), the stop tests at every accepted step, the grid points of each step
+    filled; at a sample instant under a hold the new held input (the derivative
+    jumps). Returns at the first non-OK status or at t_final: the time reached, the
+    grid points filled and the index k of the last sample interval.
+    """
+    n = y.shape[0]
+    N_U = dims[1]
+    hold = Ts > 0.0
+    shared = aux.shape[0] > AUX_T_NOW
+    j = np.int64(0)  # not a literal 0: one compiled _fill, not two
+    k = 0
+    t = t0
+    while True:
+        while t < t_end:
+            if shared:
+                # one load and one store per step: the caller's thread reads the time
+                # reached and may ask the run to stop (Ctrl-C, a progress hook)
+                aux[AUX_T_NOW] = t
+                if aux[AUX_CANCEL] != 0.0:
+                    return ST_INTERRUPTED, t, j, k
+            status, t_new, h, h_abs = _step(
+                rhs, t, t_end, last, h_abs, max_step, max_steps, y, K, y_stage, y_new, p, d,
+                hold, u_held, u_min, u_max, wk, rtol, atol, counts, aux,
+            )  # fmt: skip
+            if status != ST_OK:
+                return status, t, j, k
+            counts[C_NSTEPS] += 1
+            t_old = t
+            status, g_new = _events(
+                guard, stops, dims, t_new, y_new, d, state_bound, guard_min, g_prev, wk, s0, sv, aux
+            )
+            # grid points of [t_old, t_new); under a hold the point at a sample instant
+            # belongs to the next interval (it sees the new sample)
+            j_new = _fill(
+                rhs, control, N_U, j, t_eval, t_old, h, t_new, last or status != ST_OK, y,
+                y_new, y_stage, K, Q, p, hold, u_held, d, u_min, u_max, wk, X_out, U_out, xd,
+                ud,
+            )  # fmt: skip
+            if j_new > j:
+                counts[C_NFEV] += _RK_DENSE_EVALS
+            j = j_new
+            t = t_new
+            for i in range(n):
+                y[i] = y_new[i]
+                K[i] = K[_RK_LAST * n + i]
+                X_last[i] = y[i]
+            aux[AUX_T_OLD] = t_old
+            if status != ST_OK:
+                return status, t, j, k
+            g_prev = g_new
+        if last:
+            return ST_OK, t, j, k
+        # ---- next sample instant: new held input, the derivative jumps
+        k += 1
+        t = t0 + k * Ts
+        t_end = t0 + (k + 1) * Ts
+        last = t_end >= t_final - 1e-9 * Ts
+        if last:
+            t_end = t_final
+        control(t, y, d, u_min, u_max, wk, u_held)
+        rhs(t, y, p, d, hold, u_held, u_min, u_max, wk, K, np.int64(0))
+        counts[C_NFEV] += 1
+        if not _all_finite_at(K, 0, n):
+            return ST_NON_FINITE, t, j, k
+
+
+@_ijit
+def _finish(control, N_U, j, k, t0, t_final, Ts, y, d, u_min, u_max, wk, ud, t_eval, U_out):
+    """After a run under a hold that reached t_final: when t_final is itself a sample
+    instant, the grid points there see the new sample (the control at (t_final, y))."""
+    if abs(t0 + (k + 1) * Ts - t_final) <= 1e-9 * Ts:
+        control(t_final, y, d, u_min, u_max, wk, ud)
+        jj = j - 1
+        while jj >= 0 and t_eval[jj] >= t_final:
+            for i in range(N_U):
+                U_out[jj, i] = ud[i]
+            jj -= 1
+
+
 @_jit
 def _integrate(
-    rhs,
-    control,
-    guard,
-    stops,
-    dims,
-    t0,
-    t_final,
-    X0,
-    p,
-    d,
-    t_eval,
-    rtol,
-    atol,
-    max_step,
-    first_step,
-    Ts,
-    u_min,
-    u_max,
-    state_bound,
-    guard_min,
-    max_steps,
-    X_out,
-    U_out,
-    X_last,
-    aux,
-):
+    rhs, control, guard, stops, dims, t0, t_final, X0, p, d, t_eval, rtol, atol, max_step,
+    first_step, Ts, u_min, u_max, state_bound, guard_min, max_steps, X_out, U_out, X_last, aux,
+):  # fmt: skip
     """One closed-loop run from (t0, X0) to t_final.
 
     rhs, control, guard, stops: the design's closed-loop derivative, applied input,
@@ -544,6 +694,9 @@ def _integrate(
     t_eval[j] reached and X_last with the state at the stop; returns (status,
     t_stop, n_filled, nfev, nsteps). first_step <= 0 means automatic; Ts > 0 is a
     zero-order hold of the control with period Ts.
+
+    The run's scratch is allocated here (its helpers allocate nothing, so they are
+    compiled without reference counting); the work is _start, _advance, _finish.
     """
     N_U = dims[1]
     N_R = dims[2]
@@ -562,168 +715,27 @@ def _integrate(
     sv = np.empty(dims[5])
     for i in range(min(aux.shape[0], AUX_CANCEL)):  # not the caller's cancel flag
         aux[i] = 0.0
-    shared = aux.shape[0] > AUX_T_NOW
     for i in range(n):
         X_last[i] = y[i]
-    hold = Ts > 0.0
-    j = np.int64(0)  # not a literal 0: one compiled _fill, not two
-    t = t0
-
-    # ---- the first sample interval and the state at t0
-    k = 0
-    t_end = t_final
-    last = True
-    if hold:
-        t_end = t0 + Ts
-        last = t_end >= t_final - 1e-9 * Ts
-        if last:
-            t_end = t_final
-        control(t, y, d, u_min, u_max, wk, u_held)
-    rhs(t, y, p, d, hold, u_held, u_min, u_max, wk, K, np.int64(0))
-    counts[C_NFEV] += 1
-    g_prev = 0.0
-    if dims[5] > 0:
-        stops(t, y, s0)
-    if not _all_finite_at(K, 0, n):
-        status = ST_NON_FINITE
-    else:
-        status, g_prev = _events(
-            guard, stops, dims, t, y, d, state_bound, guard_min, 0.0, wk, s0, sv, aux
-        )
+    status, t_end, last, g_prev, h_abs = _start(
+        rhs, control, guard, stops, dims, t0, t_final, y, p, d, rtol, atol, max_step, first_step,
+        Ts, u_min, u_max, state_bound, guard_min, K, y_new, y_stage, wk, u_held, s0, sv, counts,
+        aux,
+    )  # fmt: skip
     if status != ST_OK:
         j = _fill_point(
-            control, N_U, j, t, y, hold, u_held, d, u_min, u_max, wk, t_eval, X_out, U_out
-        )
-        return status, t, j, counts[C_NFEV], counts[C_NSTEPS]
-    if first_step > 0.0:
-        h_abs = first_step
-    else:
-        h_abs = _initial_step(
-            rhs,
-            t,
-            y,
-            K,
-            t_end,
-            max_step,
-            rtol,
-            atol,
-            p,
-            d,
-            hold,
-            u_held,
-            u_min,
-            u_max,
-            wk,
-            y_new,
-            y_stage,
-            _RK_INITIAL_EXPONENT,
-        )
-        counts[C_NFEV] += 1
-
-    while True:
-        # ---- adaptive steps inside [t, t_end] (never across a sample instant)
-        while t < t_end:
-            if shared:
-                # one load and one store per step: the caller's thread reads the time
-                # reached and may ask the run to stop (Ctrl-C, a progress hook)
-                aux[AUX_T_NOW] = t
-                if aux[AUX_CANCEL] != 0.0:
-                    return ST_INTERRUPTED, t, j, counts[C_NFEV], counts[C_NSTEPS]
-            status, t_new, h, h_abs = _step(
-                rhs,
-                t,
-                t_end,
-                last,
-                h_abs,
-                max_step,
-                max_steps,
-                y,
-                K,
-                y_stage,
-                y_new,
-                p,
-                d,
-                hold,
-                u_held,
-                u_min,
-                u_max,
-                wk,
-                rtol,
-                atol,
-                counts,
-                aux,
-            )
-            if status != ST_OK:
-                return status, t, j, counts[C_NFEV], counts[C_NSTEPS]
-            counts[C_NSTEPS] += 1
-            t_old = t
-            status, g_new = _events(
-                guard, stops, dims, t_new, y_new, d, state_bound, guard_min, g_prev, wk, s0, sv, aux
-            )
-            # grid points of [t_old, t_new); under a hold the point at a sample instant
-            # belongs to the next interval (it sees the new sample)
-            j_new = _fill(
-                rhs,
-                control,
-                N_U,
-                j,
-                t_eval,
-                t_old,
-                h,
-                t_new,
-                last or status != ST_OK,
-                y,
-                y_new,
-                y_stage,
-                K,
-                Q,
-                p,
-                hold,
-                u_held,
-                d,
-                u_min,
-                u_max,
-                wk,
-                X_out,
-                U_out,
-                xd,
-                ud,
-            )
-            if j_new > j:
-                counts[C_NFEV] += _RK_DENSE_EVALS
-            j = j_new
-            t = t_new
-            for i in range(n):
-                y[i] = y_new[i]
-                K[i] = K[_RK_LAST * n + i]
-                X_last[i] = y[i]
-            aux[AUX_T_OLD] = t_old
-            if status != ST_OK:
-                return status, t, j, counts[C_NFEV], counts[C_NSTEPS]
-            g_prev = g_new
-        if last:
-            break
-        # ---- next sample instant: new held input, the derivative jumps
-        k += 1
-        t = t0 + k * Ts
-        t_end = t0 + (k + 1) * Ts
-        last = t_end >= t_final - 1e-9 * Ts
-        if last:
-            t_end = t_final
-        control(t, y, d, u_min, u_max, wk, u_held)
-        rhs(t, y, p, d, hold, u_held, u_min, u_max, wk, K, np.int64(0))
-        counts[C_NFEV] += 1
-        if not _all_finite_at(K, 0, n):
-            return ST_NON_FINITE, t, j, counts[C_NFEV], counts[C_NSTEPS]
-    if hold and abs(t0 + (k + 1) * Ts - t_final) <= 1e-9 * Ts:
-        # t_final is itself a sample instant: the grid point there sees the new sample
-        control(t_final, y, d, u_min, u_max, wk, ud)
-        jj = j - 1
-        while jj >= 0 and t_eval[jj] >= t_final:
-            for i in range(N_U):
-                U_out[jj, i] = ud[i]
-            jj -= 1
-    return ST_OK, t, j, counts[C_NFEV], counts[C_NSTEPS]
+            control, N_U, np.int64(0), t0, y, Ts > 0.0, u_held, d, u_min, u_max, wk, t_eval,
+            X_out, U_out,
+        )  # fmt: skip
+        return status, t0, j, counts[C_NFEV], counts[C_NSTEPS]
+    status, t, j, k = _advance(
+        rhs, control, guard, stops, dims, t0, t_final, t_eval, rtol, atol, max_step, Ts, u_min,
+        u_max, state_bound, guard_min, max_steps, X_out, U_out, X_last, aux, t_end, last, g_prev,
+        h_abs, y, y_new, y_stage, K, Q, p, d, xd, ud, wk, u_held, s0, sv, counts,
+    )  # fmt: skip
+    if status == ST_OK and Ts > 0.0:
+        _finish(control, N_U, j, k, t0, t_final, Ts, y, d, u_min, u_max, wk, ud, t_eval, U_out)
+    return status, t, j, counts[C_NFEV], counts[C_NSTEPS]
 
 
 @_jit
