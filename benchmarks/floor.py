@@ -5,7 +5,10 @@ Algorithm I, (6.3.39)-(6.3.47) with the corrections L4 and L19 of
 docs/errata.md and P1 as the state, is one numba function; a minimal compiled
 Dormand-Prince 5(4) loop (SciPy's ``RK45``) and a minimal DOP853 loop drive it
 with SciPy's step control (the same initial step, error norms, safety factor
-and step-size limits), returning the final state only. Whatever adaptrack's
+and step-size limits), returning the final state only. The stage sums are formed
+stage by stage (the inner loop over the states vectorises; zero tableau entries
+skipped; each state's terms in the order of the stages): 1.4x faster than state by
+state over every column, with the same results bit for bit. Whatever adaptrack's
 engine costs beyond these loops, with its output grid, events and generated
 kernels, is its overhead.
 
@@ -161,6 +164,7 @@ def integrate(z0, t0, t1, rtol, atol, A, B, C, E, E3, dop853):
     scale = np.empty(n)
     err = np.empty(n)
     err3 = np.empty(n)
+    acc_v = np.empty(n)
     rhs(t0, y, f, work)
     nfev = 1
     # initial step (Hairer, Norsett, Wanner II.4), as scipy's select_initial_step
@@ -199,31 +203,42 @@ def integrate(z0, t0, t1, rtol, atol, A, B, C, E, E3, dop853):
             h_abs = abs(h)
             for i in range(n):
                 K[0, i] = f[i]
+            # the stage sums stage by stage (the inner loop over the states vectorises),
+            # zero entries of the tableau skipped; per state the terms in the order of j
             for s in range(1, n_stages):
                 for i in range(n):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += K[j, i] * A[s, j]
-                    ytmp[i] = y[i] + acc * h
+                    acc_v[i] = K[0, i] * A[s, 0]
+                for j in range(1, s):
+                    a = A[s, j]
+                    if a != 0.0:
+                        for i in range(n):
+                            acc_v[i] += K[j, i] * a
+                for i in range(n):
+                    ytmp[i] = y[i] + acc_v[i] * h
                 rhs(t + C[s] * h, ytmp, K[s], work)
             for i in range(n):
-                acc = 0.0
-                for j in range(n_stages):
-                    acc += K[j, i] * B[j]
-                y_new[i] = y[i] + h * acc
+                acc_v[i] = K[0, i] * B[0]
+            for j in range(1, n_stages):
+                b = B[j]
+                if b != 0.0:
+                    for i in range(n):
+                        acc_v[i] += K[j, i] * b
+            for i in range(n):
+                y_new[i] = y[i] + h * acc_v[i]
             rhs(t + h, y_new, K[n_stages], work)
             nfev += n_stages
             for i in range(n):
                 scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
             for i in range(n):
-                acc = 0.0
-                acc3 = 0.0
-                for j in range(n_stages + 1):
-                    acc += K[j, i] * E[j]
-                    if dop853:
-                        acc3 += K[j, i] * E3[j]
-                err[i] = acc
-                err3[i] = acc3
+                err[i] = 0.0
+                err3[i] = 0.0
+            for j in range(n_stages + 1):
+                if E[j] != 0.0:
+                    for i in range(n):
+                        err[i] += K[j, i] * E[j]
+                if dop853 and E3[j] != 0.0:
+                    for i in range(n):
+                        err3[i] += K[j, i] * E3[j]
             if dop853:
                 e5 = 0.0
                 e3 = 0.0

@@ -36,7 +36,9 @@ Figures (ratios are measured in this process, against baselines run here):
   either engine and method (``floor_problem_<engine>[_dop853]_ms``), and its batch
   with grid output, with ``output="final"`` (final states and in-loop metrics) and
   with ``output="final"`` under DOP853 (``floor_problem_batch[_final[_dop853]]_
-  runs_per_second`` and ``..._thread_scaling``); ``ratio_to_floor`` is
+  runs_per_second`` and ``..._thread_scaling``, each mode's 2- and 1-thread runs
+  alternated; ``..._cpu_ms_per_run`` and ``..._cpu_growth``, the process's CPU time
+  per run on all threads and its ratio to one thread's); ``ratio_to_floor`` is
   adaptrack's best single run on that problem (either method, with its 1001-point
   output grid) over ``floor_dop853_ms``; ``batch_ratio_to_floor`` the floor's batch rate over
   adaptrack's best batch mode on that problem; ``batch_thread_scaling`` that mode's
@@ -303,15 +305,29 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
         ("batch_final_dop853", SimOptions(rtol=RTOL, atol=ATOL, output="final", method="DOP853")),
     ):
         many(opts)
-        all_s, _ = best(lambda opts=opts: many(opts), 2)
-        numba.set_num_threads(1)
-        try:
-            one_s, _ = best(lambda opts=opts: many(opts), 1)
-        finally:
-            numba.set_num_threads(threads)
+        # all threads and one thread in turn, the same number of times (load that comes
+        # and goes then weighs on both); wall time and the process's CPU time of each
+        wall = {threads: [], 1: []}
+        cpu = {threads: [], 1: []}
+        for _ in range(2):
+            for count in (threads, 1):
+                numba.set_num_threads(count)
+                try:
+                    c0, w0 = time.process_time(), time.perf_counter()
+                    many(opts)
+                    wall[count].append(time.perf_counter() - w0)
+                    cpu[count].append(time.process_time() - c0)
+                finally:
+                    numba.set_num_threads(threads)
+        all_s, one_s = min(wall[threads]), min(wall[1])
         rates[key] = batch / all_s
         figures[f"floor_problem_{key}_runs_per_second"] = batch / all_s
         figures[f"floor_problem_{key}_thread_scaling"] = one_s / all_s
+        # CPU time per run on all threads over one thread: above 1 the threads slow each
+        # other (shared cache lines, locks, page faults); unlike the wall-time scaling it
+        # hardly moves when other processes share the cores
+        figures[f"floor_problem_{key}_cpu_ms_per_run"] = min(cpu[threads]) / batch * 1e3
+        figures[f"floor_problem_{key}_cpu_growth"] = min(cpu[threads]) / min(cpu[1])
     top = max(rates, key=rates.__getitem__)
     batch_s = batch / rates[top]
     figures.update(
