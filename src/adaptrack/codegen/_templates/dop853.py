@@ -12,7 +12,6 @@ output (three more stages, ``DOP853._dense_output_impl`` and ``Dop853DenseOutput
 on the grid points of a step.
 """
 
-
 import numpy as np
 
 from ._provided import _ijit
@@ -501,7 +500,7 @@ def _dense_coefficients_d8(
 ):
     """DOP853's dense output of the step from t_old: three more stages, then Q = F (n x 7).
 
-    As DOP853._dense_output_impl; xd is scratch for the stage sums.
+    As DOP853._dense_output_impl; xd is scratch for the stage sums and D K.
     """
     n = y.shape[0]
     for s in range(_D8_LAST + 1, _D8_ROWS):
@@ -515,11 +514,18 @@ def _dense_coefficients_d8(
         Q[i, 0] = dy
         Q[i, 1] = h * f_old - dy
         Q[i, 2] = 2 * dy - h * (K[_D8_LAST * n + i] + f_old)
-        for r in range(4):
-            acc = 0.0
-            for q in range(_D8_ROWS):
-                acc += _D8_D[r, q] * K[q * n + i]
-            Q[i, 3 + r] = h * acc
+    # rows 3-6: h D K, formed stage by stage into xd (the loops over i vectorise; the
+    # zero columns of D skipped), each state's terms in the order of q as before
+    for r in range(4):
+        for i in range(n):
+            xd[i] = 0.0
+        for q in range(_D8_ROWS):
+            c = _D8_D[r, q]
+            if c != 0.0:
+                for i in range(n):
+                    xd[i] += c * K[q * n + i]
+        for i in range(n):
+            Q[i, 3 + r] = h * xd[i]
 
 
 @_ijit
