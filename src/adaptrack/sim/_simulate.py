@@ -30,11 +30,11 @@ from ._interrupt import (
     AUX_SIZE,
     ProgressHook,
     SimulationInterrupted,
-    check_progress,
     run_interruptible,
 )
 from ._options import SimOptions, SimulationError
 from ._options import SimulationOptionsError as SimulationOptionsError  # where tests import it
+from ._progress import hook_of, with_progress_bar
 from ._setup import (
     by_symbol,
     check_initial_states,
@@ -65,6 +65,7 @@ def _checked_options(options: Any) -> SimOptions:
     return options
 
 
+@with_progress_bar
 def simulate(
     design: Design,
     plant: Plant | None = None,
@@ -83,7 +84,7 @@ def simulate(
     cache_dir: str | os.PathLike[str] | None = None,
     z0: Sequence[float] | np.ndarray | None = None,
     mu: float | None = None,
-    progress: ProgressHook | None = None,
+    progress: ProgressHook | bool | None = None,
 ) -> Trajectory:
     """Simulate one closed-loop run of ``design`` on ``plant``.
 
@@ -143,7 +144,9 @@ def simulate(
         Optional ``progress(fraction)``, called about every 0.1 s while the run is in
         progress with the share of ``[0, t_final]`` covered (never for a run that
         ends sooner). When it returns True the run stops with ``Status.INTERRUPTED``
-        and is returned with the data computed so far.
+        and is returned with the data computed so far. ``progress=True`` draws a
+        tqdm bar instead (a widget in a notebook, text on stderr when it is a
+        terminal, nothing otherwise; ``docs/simulation.md``).
 
     Returns
     -------
@@ -192,7 +195,7 @@ def simulate(
     if z0 is not None or mu is not None:
         raise SimulationError("z0 and mu apply only to a plant with a fast subsystem")
     options = _checked_options(options)
-    check_progress(progress)
+    progress = hook_of(progress)
     if options.output != "grid":
         raise SimulationError(
             f"simulate returns a Trajectory on the grid; SimOptions(output={options.output!r}) "
@@ -302,6 +305,7 @@ def _rows(value: Any, width: int, what: str, problems: list[str]) -> np.ndarray 
     return arr.reshape(-1, width) if arr.ndim == 2 else arr.reshape(1, width)
 
 
+@with_progress_bar
 def simulate_batch(
     design: Design,
     plant: Plant | None = None,
@@ -320,7 +324,7 @@ def simulate_batch(
     cache_dir: str | os.PathLike[str] | None = None,
     z0: Sequence[Any] | np.ndarray | None = None,
     mu: Sequence[float] | np.ndarray | float | None = None,
-    progress: ProgressHook | None = None,
+    progress: ProgressHook | bool | None = None,
     **legacy: Any,
 ) -> list[Trajectory] | list[RunSummary]:
     """Simulate N runs of one closed loop in parallel (numba ``prange``), one Trajectory each.
@@ -356,7 +360,7 @@ def simulate_batch(
     progress
         As in :func:`simulate`, with the share of the batch's work done (the mean
         over the runs of the share of the span each has covered); True stops every
-        run not yet finished (``Status.INTERRUPTED``).
+        run not yet finished (``Status.INTERRUPTED``). ``progress=True`` draws a bar.
     **legacy
         The earlier spellings ``x0s``, ``phat0s``, ``c0s``, ``ps``, ``gainss`` of the
         keywords above, still accepted with a ``DeprecationWarning``.
@@ -422,7 +426,7 @@ def simulate_batch(
     if z0 is not None or mu is not None:
         raise SimulationError("z0 and mu apply only to a plant with a fast subsystem")
     options = _checked_options(options)
-    check_progress(progress)
+    progress = hook_of(progress)
     setup = setup_run(design, plant, reference, t_final, t_eval, options, backend, cache_dir)
     plant = setup.plant
     k = setup.kernels
