@@ -320,6 +320,11 @@ def parse_scenario(
     sim_fields = top.table("simulation", required=True)
     simulation = parse_simulation(sim_fields, plant, problems) if sim_fields else None
     designs = parse_designs(top.tables("design", required=True), plant, problems)
+    if robot is not None and simulation is not None and simulation.method is not None:
+        problems.append(
+            "simulation.method: a robot scenario runs the robot closed loop's own compiled "
+            "Dormand-Prince 5(4) (adaptrack.robots.simulate_robot); remove method"
+        )
     if reference is not None and simulation is not None and plant is not None:
         check_references(reference, plant, simulation.t_final, problems)
     labels = {d.label for d in designs}

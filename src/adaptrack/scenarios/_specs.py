@@ -268,6 +268,8 @@ class SimulationSpec:
     parameter_drift: dict[str, str] | None = None
     #: initial fast state of the full-order runs (designs with ``mu``); None: quasi-steady
     z0: tuple[float, ...] | None = None
+    #: ``SimOptions.method`` (None: not given, the simulator's ``"auto"``)
+    method: str | None = None
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments of ``SimOptions`` (those that are set)."""
@@ -285,6 +287,7 @@ class SimulationSpec:
             "max_steps",
             "engine",
             "parameter_drift",
+            "method",
         )
         out = {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
         if self.noise is not None:
@@ -294,7 +297,7 @@ class SimulationSpec:
     def to_dict(self) -> dict[str, Any]:
         out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
         # the newer keys only where given, so the config.json of earlier scenarios stays
-        for key in ("noise", "parameter_drift"):
+        for key in ("noise", "parameter_drift", "method"):
             if out[key] is None:
                 del out[key]
         if self.z0 is None:
@@ -322,6 +325,7 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         "noise",
         "parameter_drift",
         "z0",
+        "method",
     )
     f.allow(keys)
     n0 = len(problems)
@@ -390,6 +394,10 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
         if engine not in ("generic", "specialized"):
             f.fail(f"must be 'generic' or 'specialized'; got {engine!r}", key="engine")
         kw["engine"] = engine
+    method = f.string("method")
+    if method is not MISSING:
+        _check_method(f, method, kw.get("Ts", 0.0))
+        kw["method"] = method
     noise = f.table("noise")
     if noise is not None:
         kw["noise"] = parse_noise(noise, plant)
@@ -399,6 +407,25 @@ def parse_simulation(f: Fields, plant: Plant | None, problems: list[str]) -> Sim
     if len(problems) > n0 or kw["t_final"] is MISSING:
         return None
     return SimulationSpec(**kw)
+
+
+def _check_method(f: Fields, method: Any, Ts: Any) -> None:
+    """``method``: one of ``SimOptions.method``'s values; an implicit one needs ``Ts = 0``."""
+    from ..sim._options import METHODS
+    from ..sim._stiff import STIFF_METHODS
+
+    if method not in METHODS:
+        f.fail(
+            f"unknown integration method {method!r}; expected one of {', '.join(METHODS)} "
+            "(SimOptions.method)",
+            key="method",
+        )
+    elif method in STIFF_METHODS and isinstance(Ts, float) and Ts > 0:
+        f.fail(
+            f"{method!r} is an implicit method for continuous control; with Ts = {Ts:g} "
+            "(sampled control) choose 'auto', 'RK45' or 'DOP853', or set Ts = 0",
+            key="method",
+        )
 
 
 def memory_budget() -> int:
