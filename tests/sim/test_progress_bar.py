@@ -60,11 +60,11 @@ def test_the_bar_follows_the_hook_and_never_goes_back(monkeypatch):
     monkeypatch.setattr(_progress.sys, "stderr", Terminal())
     bar = _progress.ProgressBar("demo")
     assert bar.hook(0.3) is None  # None: the bar never stops a run
-    assert bar.bar.n == pytest.approx(30.0)
+    assert bar.bar.n == bar.done == pytest.approx(30.0)
     bar.hook(0.2)
-    assert bar.bar.n == pytest.approx(30.0)
+    assert bar.bar.n == bar.done == pytest.approx(30.0)
     bar.hook(1.5)
-    assert bar.bar.n == pytest.approx(100.0)
+    assert bar.bar.n == bar.done == pytest.approx(100.0)
     bar.close()
 
 

@@ -47,15 +47,17 @@ class ProgressBar:
     --------
     >>> bar = ProgressBar("simulate")   # doctest output is not a terminal: silent
     >>> bar.hook(0.25)
-    >>> round(bar.bar.n)
-    25
+    >>> bar.done
+    25.0
     >>> bar.finish()
-    >>> round(bar.bar.n)
-    100
+    >>> bar.done
+    100.0
     >>> bar.close()
     """
 
     def __init__(self, label: str) -> None:
+        #: percent of the work done (a disabled tqdm bar does not count)
+        self.done = 0.0
         if _in_notebook():
             from tqdm.auto import tqdm
 
@@ -63,7 +65,6 @@ class ProgressBar:
         else:
             from tqdm import tqdm
 
-            # disabled bars still count (``n``) but write nothing
             disable = not sys.stderr.isatty()
             self.bar = tqdm(
                 total=_TOTAL,
@@ -76,8 +77,9 @@ class ProgressBar:
 
     def hook(self, fraction: float) -> None:
         """Move the bar to ``fraction`` of the work; returns None (never stops the run)."""
-        step = _TOTAL * min(max(fraction, 0.0), 1.0) - self.bar.n
+        step = _TOTAL * min(max(fraction, 0.0), 1.0) - self.done
         if step > 0:
+            self.done += step
             self.bar.update(step)
 
     def finish(self) -> None:
