@@ -51,7 +51,7 @@ def scenario_result(name: str) -> Any:
     from adaptrack.scenarios import load_scenario, run_scenario
 
     result = run_scenario(load_scenario(name))
-    if getattr(result.scenario, "sweep", None) is not None:  # plant scenarios only
+    if result.scenario.sweep is not None:  # plant scenarios only
         from adaptrack.sweep import run_sweep
 
         with tempfile.TemporaryDirectory() as tmp:

@@ -58,11 +58,11 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..export import ExportError, export_controller
-    from ..scenarios import Scenario, load_scenario
+    from ..scenarios import load_scenario
     from ..synthesis import Reference, method
 
     scenario = load_scenario(args.scenario)
-    if not isinstance(scenario, Scenario) or getattr(scenario, "robot", None) is not None:
+    if not scenario.exportable:
         raise ExportError(
             f"scenario {scenario.name!r} is not a plant scenario (a robot, constrained or "
             "decentralized one): export writes the controllers of plant designs "

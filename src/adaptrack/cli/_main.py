@@ -260,9 +260,8 @@ def _run_line(prefix: str, i: int, total: int, run) -> str:
 def _print_guidance(runs: Sequence[Any]) -> None:
     """The effective adaptation gain and the suggested starting gain of each adaptive run."""
     for run in runs:
-        guidance = getattr(run, "guidance", None)  # robot and Ch. 8 runs have none
-        if guidance is not None:
-            for line in guidance.lines():
+        if run.guidance is not None:  # adaptive plant runs (robot and Ch. 8 runs: None)
+            for line in run.guidance.lines():
                 print(f"{run.label}: {line}")
 
 

@@ -15,8 +15,9 @@ from __future__ import annotations
 import platform
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from .._version import __version__
 from ._html import (
@@ -37,28 +38,77 @@ __all__ = ["reproduce", "write_run_report"]
 Progress = Callable[[str, int, int, "RunResult"], None]
 
 
+@dataclass(frozen=True, kw_only=True)
+class KindReport:
+    """How the report draws the results of one scenario kind (``ScenarioKind.kind``).
+
+    Attributes
+    ----------
+    figures
+        ``figures(result) -> {name: Figure}``: every figure of a result.
+    section
+        ``section(result, pngs) -> html``: its section of a page, given the PNG
+        bytes of its figures by name.
+    """
+
+    figures: Callable[[Any], dict[str, Any]]
+    section: Callable[[Any, dict[str, bytes]], str]
+
+
+def _plant_figures(result: Any) -> dict[str, Any]:
+    from ._figures import scenario_figures
+
+    return scenario_figures(result)
+
+
+def _constrained_figures(result: Any) -> dict[str, Any]:
+    from ._constrained_figures import constrained_figures
+
+    return constrained_figures(result)
+
+
+def _decentralized_figures(result: Any) -> dict[str, Any]:
+    from ._decentralized_report import decentralized_figures
+
+    return decentralized_figures(result)
+
+
+def _decentralized_section(result: Any, pngs: dict[str, bytes]) -> str:
+    from ._decentralized_report import decentralized_section
+
+    return decentralized_section(result, pngs)
+
+
+#: the report part of the scenario-kind protocol (``adaptrack.scenarios`` cannot import
+#: this later layer): each kind's figures and section, by ``ScenarioKind.kind``
+KIND_REPORTS: dict[str, KindReport] = {
+    "plant": KindReport(figures=_plant_figures, section=scenario_section),
+    "robot": KindReport(figures=_plant_figures, section=scenario_section),
+    "constrained": KindReport(figures=_constrained_figures, section=scenario_section),
+    "decentralized": KindReport(figures=_decentralized_figures, section=_decentralized_section),
+}
+
+
+def _report_of(result: Any) -> KindReport:
+    kind = result.scenario.kind
+    if kind not in KIND_REPORTS:
+        raise ValueError(
+            f"no report for scenario kind {kind!r} (known: {', '.join(KIND_REPORTS)}); "
+            "add it to adaptrack.report._reproduce.KIND_REPORTS"
+        )
+    return KIND_REPORTS[kind]
+
+
 def _figures(result: ScenarioResult, folder: Path) -> dict[str, bytes]:
     """Write ``folder/figures/<name>.png|svg``; return the PNG bytes by name."""
-    from ._figures import save_figure, scenario_figures
+    from ._figures import save_figure
 
-    make = scenario_figures
-    if _decentralized(result):  # thesis Ch. 8: its own figures
-        from ._decentralized_report import decentralized_figures as make  # type: ignore[assignment]
-    return {name: save_figure(fig, folder / "figures", name) for name, fig in make(result).items()}
-
-
-def _decentralized(result: ScenarioResult) -> bool:
-    from ..scenarios._decentralized_run import DecentralizedScenarioResult
-
-    return isinstance(result, DecentralizedScenarioResult)
+    figures = _report_of(result).figures(result)
+    return {name: save_figure(fig, folder / "figures", name) for name, fig in figures.items()}
 
 
 def _section(result: ScenarioResult, pngs: dict[str, bytes]) -> str:
-    if _decentralized(result):  # thesis Ch. 8: its own section
-        from ._decentralized_report import decentralized_section
-
-        return decentralized_section(result, pngs)  # type: ignore[arg-type]
-    return scenario_section(result, pngs)
+    return _report_of(result).section(result, pngs)
 
 
 def write_run_report(result: ScenarioResult, folder: str | Path | None = None) -> Path:
@@ -255,7 +305,7 @@ def reproduce(
         result = run_scenario(scenario, out_dir=out, progress=report)
         assert result.out_dir is not None  # run_scenario was given out_dir
         sweep = ""
-        if getattr(scenario, "sweep", None) is not None:  # its sweep, with the claims it decides
+        if scenario.sweep is not None:  # its sweep, with the claims it decides
             from ._sweep_report import run_sweep_section
 
             result, sweep = run_sweep_section(name, result, quick=quick)

@@ -28,6 +28,7 @@ from ._config import bundled_scenarios as bundled_scenarios
 from ._config import load_scenario as load_scenario
 from ._config import parse_scenario as parse_scenario
 from ._designs import DesignSpec as DesignSpec
+from ._kind import ScenarioKind as ScenarioKind
 from ._output import write_results as write_results
 from ._run import TAIL_FRACTION as TAIL_FRACTION
 from ._run import RunResult as RunResult
@@ -48,6 +49,7 @@ __all__ = [
     "RunResult",
     "Scenario",
     "ScenarioError",
+    "ScenarioKind",
     "ScenarioResult",
     "SensitivityPoint",
     "Unfinished",

@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 from ._config import Scenario, load_scenario
-from ._decentralized_specs import DecentralizedScenario
 from ._output import clean_json
 from ._run import TAIL_FRACTION, Progress, RunResult, ScenarioResult, run_scenario
 from ._schema import ScenarioError
@@ -220,10 +219,9 @@ def compare(
         if isinstance(scenario_or_name, str | Path)
         else scenario_or_name
     )
-    if not isinstance(scenario, Scenario):  # Ch. 8 and constrained robots: other runners
-        kind = "decentralized" if isinstance(scenario, DecentralizedScenario) else "constrained"
+    if not scenario.comparable:  # Ch. 8 and constrained robots: other runners
         raise ScenarioError(
-            f"{scenario.name} is a {kind} scenario; compare runs the designs of a plant "
+            f"{scenario.name} is a {scenario.kind} scenario; compare runs the designs of a plant "
             f"scenario: use 'adaptrack run {scenario.name}'"
         )
     if quick and not scenario.quick:

@@ -129,6 +129,25 @@ class Scenario:
     sweep: Any = field(default=None, compare=False, repr=False)
     robot: Any = field(default=None, compare=False, repr=False)
 
+    #: ``adaptrack compare`` runs the designs of plant and robot scenarios side by side
+    comparable = True
+
+    @property
+    def kind(self) -> str:
+        """``"robot"`` for a robot scenario, else ``"plant"`` (:class:`~._kind.ScenarioKind`)."""
+        return "plant" if self.robot is None else "robot"
+
+    @property
+    def exportable(self) -> bool:
+        """``adaptrack export`` writes the controllers of plant designs (not robot laws)."""
+        return self.robot is None
+
+    def run(self, *, out_dir: str | Path | None = None, progress: Any = None) -> Any:
+        """Run every design and decide every claim: :func:`~adaptrack.scenarios.run_scenario`."""
+        from ._run import run_plant_scenario
+
+        return run_plant_scenario(self, out_dir=out_dir, progress=progress)
+
     def events(self) -> tuple[Any, ...]:
         """The ``[[stop]]`` tables as ``adaptrack.sim.StopEvent`` objects."""
         return tuple(s.event(self.plant) for s in self.stops)
@@ -253,10 +272,14 @@ def _load_plant(ref: str, base_dir: Path | None) -> tuple[Plant, str | None]:
 def parse_scenario(
     text: str, *, filename: str = "<string>", base_dir: str | Path | None = None
 ) -> Any:
-    """Build a :class:`Scenario` from the text of a scenario file.
+    """Build a scenario from the text of a scenario file.
 
-    A file with ``kind = "decentralized"`` gives a
-    :class:`~._decentralized_specs.DecentralizedScenario` (thesis Ch. 8).
+    The first kind of ``adaptrack.scenarios._kind.PARSERS`` that recognises the file
+    reads it: a ``[constrained]`` table gives a constrained-robot scenario (§6.4,
+    §7.6), ``kind = "decentralized"`` a
+    :class:`~._decentralized_specs.DecentralizedScenario` (thesis Ch. 8), anything
+    else a :class:`Scenario` (a plant, or a robot with ``robot = ...``). Every kind
+    follows :class:`~._kind.ScenarioKind`.
 
     Parameters
     ----------
@@ -274,19 +297,29 @@ def parse_scenario(
         With every problem found, on one line.
     """
     data = loads_toml(text, error=lambda problems: ScenarioError(problems, source=filename))
-    from ._constrained_specs import is_constrained, parse_constrained
+    from ._kind import PARSERS
 
-    if is_constrained(data):  # a robot on a constraint (§6.4, §7.6)
-        return parse_constrained(
-            data, filename=filename, base_dir=Path(base_dir) if base_dir else None
-        )
-    if data.get("kind") == "decentralized":  # thesis Ch. 8: its own parser and runner
-        from ._decentralized_run import run_labels
-        from ._decentralized_specs import parse_decentralized
+    parser = next(p for p in PARSERS if p.matches(data))
+    return parser.parse(data, filename=filename, base_dir=base_dir)
 
-        return parse_decentralized(
-            data, filename=filename, base_dir=base_dir, run_labels=run_labels
-        )
+
+def parse_plant_scenario(
+    data: dict[str, Any], *, filename: str, base_dir: str | Path | None
+) -> Scenario:
+    """The :class:`Scenario` of a plant or robot file's parsed table (see :func:`parse_scenario`).
+
+    Parameters
+    ----------
+    data
+        The parsed TOML table.
+    filename, base_dir
+        As in :func:`parse_scenario`.
+
+    Raises
+    ------
+    ScenarioError
+        With every problem found, on one line.
+    """
     problems: list[str] = []
     top = Fields(data, "", problems)
     top.allow(_TOP_KEYS)

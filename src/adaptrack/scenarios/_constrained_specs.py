@@ -200,6 +200,22 @@ class ConstrainedScenario:
     reference: tuple[_Reference, ...] = ()
     constrained: bool = True
 
+    #: the optional capabilities of :class:`~._kind.ScenarioKind`: no [sweep] table, no
+    #: source figures matched; compare and export take plant designs
+    sweep = None
+    thesis_figures = ()
+    comparable = False
+    exportable = False
+
+    @property
+    def kind(self) -> str:
+        """``"constrained"`` (:class:`~._kind.ScenarioKind`)."""
+        return "constrained"
+
+    def run(self, *, out_dir: Any = None, progress: Any = None) -> Any:
+        """Run every design and decide every claim (:func:`run_constrained`)."""
+        return run_constrained(self, out_dir=out_dir, progress=progress)
+
     @property
     def groups(self) -> tuple[str, ...]:
         return tuple(dict.fromkeys(d.group for d in self.designs))

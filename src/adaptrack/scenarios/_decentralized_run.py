@@ -84,6 +84,10 @@ class DecentralizedRunResult:
     series: dict[str, np.ndarray] = field(repr=False)
     seconds: float
 
+    #: no gain guidance (``RunResult.guidance`` of an adaptive plant run): Ch. 8's laws
+    #: are not Algorithm I's
+    guidance = None
+
     @property
     def ok(self) -> bool:
         return self.status == "OK"

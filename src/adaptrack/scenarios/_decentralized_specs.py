@@ -163,8 +163,25 @@ class DecentralizedScenario:
     path: str | None = None
     quick: bool = False
 
-    #: decentralized scenarios have no sensitivity sweep (the report and pins read this)
+    #: the optional capabilities of :class:`~._kind.ScenarioKind`: none for Ch. 8 (no
+    #: sensitivity or [sweep] table, no source figures matched; compare and export take
+    #: plant designs)
     sensitivity = None
+    sweep = None
+    thesis_figures = ()
+    comparable = False
+    exportable = False
+
+    @property
+    def kind(self) -> str:
+        """``"decentralized"`` (:class:`~._kind.ScenarioKind`)."""
+        return "decentralized"
+
+    def run(self, *, out_dir: str | Path | None = None, progress: Any = None) -> Any:
+        """Run every design and decide every claim (``run_decentralized_scenario``)."""
+        from ._decentralized_run import run_decentralized_scenario
+
+        return run_decentralized_scenario(self, out_dir=out_dir, progress=progress)
 
     def quick_version(self) -> DecentralizedScenario:
         """A shortened copy for smoke tests: at most ``QUICK_T_FINAL`` seconds."""

@@ -23,8 +23,8 @@ from ..analysis import (
 from ._checks import evaluate_claim
 from ._claims import ClaimVerdict
 from ._config import Scenario
-from ._decentralized_specs import DecentralizedScenario
 from ._designs import DesignSpec
+from ._kind import ScenarioKind
 from ._schema import ScenarioError
 
 __all__ = [
@@ -334,7 +334,7 @@ def _sweep(
 
 
 def run_scenario(
-    scenario: Scenario | DecentralizedScenario,
+    scenario: ScenarioKind,
     *,
     out_dir: str | Path | None = None,
     progress: Progress | None = None,
@@ -347,7 +347,8 @@ def run_scenario(
     Parameters
     ----------
     scenario
-        From :func:`load_scenario` (``scenario.quick_version()`` for a smoke test).
+        From :func:`load_scenario` (``scenario.quick_version()`` for a smoke test), of
+        any kind (:class:`~._kind.ScenarioKind`: each runs with its own ``run``).
     out_dir
         When given, the run folder ``out_dir/<scenario.name>/`` is written with
         ``config.json``, ``manifest.json``, ``data/<label>.nc``, ``metrics.json``,
@@ -367,16 +368,21 @@ def run_scenario(
     ScenarioError
         When a design's options are refused by its synthesis method.
     """
-    if isinstance(scenario, DecentralizedScenario):  # thesis Ch. 8: its own runner
-        from ._decentralized_run import run_decentralized_scenario
+    return scenario.run(out_dir=out_dir, progress=progress)
 
-        return run_decentralized_scenario(scenario, out_dir=out_dir, progress=progress)
+
+def run_plant_scenario(
+    scenario: Scenario, *, out_dir: str | Path | None = None, progress: Progress | None = None
+) -> ScenarioResult:
+    """:func:`run_scenario` of a plant or robot scenario (``Scenario.run``).
+
+    Parameters
+    ----------
+    scenario, out_dir, progress
+        As in :func:`run_scenario`.
+    """
     from ..geometry import analyze
 
-    if getattr(scenario, "constrained", False):  # a robot on a constraint (§6.4, §7.6)
-        from ._constrained_specs import run_constrained
-
-        return run_constrained(scenario, out_dir=out_dir, progress=progress)  # type: ignore[arg-type]
     t0 = time.perf_counter()
     analysis = analyze(scenario.plant) if scenario.robot is None else None
     sens = scenario.sensitivity
