@@ -10,7 +10,7 @@ import numpy as np
 import sympy as sp
 
 from ._options import SimOptions
-from ._reasons import stop_reason
+from ._reasons import step_limiter, stop_reason
 from ._setup import RunSetup, cached, kernel_array
 from ._trajectory import Status, Trajectory
 
@@ -144,6 +144,8 @@ def trajectory(
         stop_names=setup.stop_names,
         n_domain=setup.n_domain,
     )
+    if status == Status.MAX_STEPS:
+        reason += step_limiter(setup, options, names, run.X_last, p, d, t_stop, float(run.aux[0]))
     return Trajectory(
         t=t,
         x=X[:, :n],

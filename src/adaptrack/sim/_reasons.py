@@ -14,10 +14,16 @@ from ._trajectory import Status
 if TYPE_CHECKING:
     from ..synthesis._design import Design
 
-__all__ = ["stop_reason", "zero_dynamics_states"]
+__all__ = ["step_limiter", "stop_reason", "zero_dynamics_states"]
 
 # plant states listed in a reason; more are summarised by the largest
 _STATES_SHOWN = 6
+#: steps of each probe of :func:`step_limiter` (compiled: microseconds each)
+_PROBE_STEPS = 64
+#: a probe's mean step must grow this much, and this much more than any other entry's,
+#: for its entry to be named the limiter (in a stiff coupled loop the fast entry, left
+#: out, soon disturbs the others: its gain is modest, ~1.15 on the test loop, the others' 1)
+_PROBE_GAIN, _PROBE_LEAD = 1.1, 1.05
 
 
 def zero_dynamics_states(design: Design) -> tuple[str, ...]:
@@ -54,6 +60,78 @@ def _state_at_stop(states: Sequence[str], X_last: np.ndarray) -> str:
         i = int(np.nanargmax(np.abs(X_last[:n]))) if np.any(np.isfinite(X_last[:n])) else 0
         shown.append(f"...; largest {states[i]} = {float(X_last[i]):.4g}")
     return " (state at the stop: " + ", ".join(shown) + ")"
+
+
+def step_limiter(
+    setup: Any, options: SimOptions, names: dict[str, Any], X_last: np.ndarray, p: Any, d: Any,
+    t_stop: float, h: float,
+) -> str:  # fmt: skip
+    """``; the steps were held small by <entry> ...``: which entry limited the step size.
+
+    The compiled loop does not export its error estimate per component, so this asks
+    the loop itself: from the state at the stop it takes ``_PROBE_STEPS`` steps once as
+    the run did and once per closed-loop entry with only that entry's ``atol`` made
+    huge (its error then no longer counts). The entry without which the mean step
+    grows most (at least ``_PROBE_GAIN`` times, and ``_PROBE_LEAD`` times more than
+    without any other) is the one whose error, or whose stability in a stiff loop,
+    kept the steps small. Empty when no single entry stands out, or for the implicit
+    methods (SciPy's, not probed).
+
+    Parameters
+    ----------
+    setup
+        The run's ``RunSetup`` (kernels, span, tolerances).
+    options
+        The run's options.
+    names
+        The run's names (``states``, ``controller``).
+    X_last, p, d
+        The closed-loop state at the stop, the true parameters and the gains.
+    t_stop, h
+        The time of the stop and the step size there (the probes' first step).
+    """
+    from ._interrupt import AUX_SIZE
+    from ._setup import kernel_array, scalars
+    from ._stiff import STIFF_METHODS
+
+    entries = [*names["states"], *names["controller"]]
+    if options.method in STIFF_METHODS or len(entries) != X_last.size or not t_stop < setup.t_final:
+        return ""
+    integrate = setup.kernels.integrator(options.engine, options.explicit_method).integrate
+    rtol, atol, max_step, _, *rest = scalars(setup, options)
+    first = h if math.isfinite(h) and h > 0 else 0.0
+    X0 = kernel_array(X_last)
+    t_eval = np.array([t_stop])
+
+    def mean_step(tol: np.ndarray) -> float:
+        X_out = np.empty((1, X0.size))
+        U_out = np.empty((1, setup.kernels.n_inputs))
+        aux = np.zeros(AUX_SIZE)
+        with np.errstate(all="ignore"):
+            _, t_end, _, _, steps = integrate(
+                t_stop, setup.t_final, X0, p, d, t_eval, rtol, tol, max_step, first,
+                *rest[:-1], _PROBE_STEPS, X_out, U_out, np.empty(X0.size), aux,
+            )  # fmt: skip
+        return (float(t_end) - t_stop) / steps if steps else 0.0
+
+    base = mean_step(kernel_array(atol))
+    if not base > 0:
+        return ""
+    gains = []
+    for i in range(X0.size):
+        loose = np.array(atol, dtype=float)
+        loose[i] = 1e300
+        gains.append(mean_step(kernel_array(loose)) / base)
+    order = np.argsort(gains)[::-1]
+    i = int(order[0])
+    runner_up = gains[int(order[1])] if len(gains) > 1 else 1.0
+    if not (gains[i] >= _PROBE_GAIN and gains[i] >= _PROBE_LEAD * runner_up):
+        return ""
+    return (
+        f"; the steps were held small mostly by {entries[i]} (with its error left out, the "
+        f"mean step from the stop grows {gains[i]:.3g} times): raise max_steps, loosen "
+        f"{entries[i]}'s atol, or, where {entries[i]} is fast (high gain), lower that gain"
+    )
 
 
 def stop_reason(
