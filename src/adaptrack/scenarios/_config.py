@@ -228,9 +228,11 @@ def load_scenario(source: str | Path) -> Any:
 
     Returns
     -------
-    Scenario
-        Or a :class:`~._decentralized_specs.DecentralizedScenario` for a file with
-        ``kind = "decentralized"`` (thesis Ch. 8, ``docs/decentralized.md``).
+    ScenarioKind
+        A :class:`Scenario` (plant or robot), or the scenario of another kind (a
+        constrained robot, or ``kind = "decentralized"``: thesis Ch. 8,
+        ``docs/decentralized.md``), as :func:`parse_scenario` reads it; every kind
+        follows :class:`~._kind.ScenarioKind`.
 
     Raises
     ------
