@@ -33,7 +33,7 @@ import numpy as np
 import scipy.linalg
 import sympy as sp
 
-__all__ = ["BaseParameters", "base_parameters"]
+__all__ = ["BaseParameters", "assemble", "base_parameters"]
 
 _STATES = 40
 _RANK_TOL = 1e-9
@@ -130,16 +130,39 @@ def base_parameters(
         err = np.abs(y[:, independent] @ beta_np - y).max()
         if err > _CHECK_TOL * max(1.0, np.abs(y).max()):
             raise RuntimeError(f"base parameter grouping fails by {err:.3g}")  # a bug
+    return assemble(tuple(independent), beta, standard_names, standard_symbols, standard_values)
+
+
+def assemble(
+    columns: tuple[int, ...],
+    beta: sp.MatrixBase,
+    standard_names: tuple[str, ...],
+    standard_symbols: tuple[sp.Symbol, ...],
+    standard_values: np.ndarray,
+) -> BaseParameters:
+    """The :class:`BaseParameters` of a grouping (names, expressions and values from it).
+
+    Parameters
+    ----------
+    columns
+        Indices of the independent standard parameters.
+    beta
+        The ``len(columns) x 10 n`` grouping matrix (exact rationals or floats).
+    standard_names, standard_symbols, standard_values
+        Names, symbols and values of the 10 n standard parameters.
+    """
+    dependent = [j for j in range(beta.cols) if j not in columns]
     names = []
-    for row, j in enumerate(independent):
+    for row, j in enumerate(columns):
         grouped = any(beta[row, k] != 0 for k in dependent)
         names.append(standard_names[j] + ("_r" if grouped else ""))
+    beta_np = np.array(beta.tolist(), dtype=float)
     theta = sp.Matrix(standard_symbols)
     expressions = tuple(sp.expand((beta[row, :] * theta)[0, 0]) for row in range(beta.rows))
     values = tuple(float(v) for v in beta_np @ np.asarray(standard_values, dtype=float))
     return BaseParameters(
         names=tuple(names),
-        columns=tuple(independent),
+        columns=tuple(columns),
         beta=sp.ImmutableMatrix(beta),
         expressions=expressions,
         values=values,

@@ -13,6 +13,7 @@ import sympy as sp
 
 from .._errors import ModelError, ProblemsError
 from ._base import BaseParameters, base_parameters
+from ._base_cache import cached_base_parameters
 from ._chain import PARAMETER_NAMES, Joint, Link, standard_parameters
 from ._program import Program, compile_program
 from ._rnea import Chain, Passes
@@ -237,12 +238,22 @@ class Manipulator:
 
     @cached_property
     def base_parameters(self) -> BaseParameters:
-        """The base (identifiable) parameters, see :mod:`adaptrack.robots._base`."""
-        fn = compile_program(
-            lambda: self.program("Y_standard"), "kernel", key="", backend="python"
-        ).kernel
+        """The base (identifiable) parameters, see :mod:`adaptrack.robots._base`.
+
+        Computed once per model and kept in the kernel cache folder (a later
+        process reads them back, identical to the last bit).
+        """
         values = np.array([float(v) for v in self.standard_values])
-        return base_parameters(fn, self.n, self.standard_names, self.standard_symbols, values)
+
+        def compute() -> BaseParameters:
+            fn = compile_program(
+                lambda: self.program("Y_standard"), "kernel", key="", backend="python"
+            ).kernel
+            return base_parameters(fn, self.n, self.standard_names, self.standard_symbols, values)
+
+        return cached_base_parameters(
+            self.content_hash, compute, self.standard_names, self.standard_symbols, values
+        )
 
     # ------------------------------------------------------------------ symbolic
     # The symbolic forms expand the straight-line programs: practical for small n;

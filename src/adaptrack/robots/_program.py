@@ -40,11 +40,18 @@ __all__ = ["BACKENDS", "Builder", "Program", "compile_program"]
 
 #: Compilation backends: numba (machine code, cached on disk) or plain Python.
 BACKENDS = ("numba", "python")
-_GENERATORS = ("_program.py", "_rnea.py", "_base.py", "_chain.py", "_manipulator.py")
+_GENERATORS = (
+    "_program.py",
+    "_rnea.py",
+    "_base.py",
+    "_base_cache.py",
+    "_chain.py",
+    "_manipulator.py",
+)
 
 
 @functools.cache
-def _generator_hash() -> str:
+def generator_hash() -> str:
     """Hash of the code that generates kernels: a change to it invalidates cached modules."""
     here = Path(__file__).parent
     digest = hashlib.sha256()
@@ -247,9 +254,7 @@ def compile_program(
     from ..codegen import default_cache_dir
     from ..codegen._cache import import_module_file, module_key, write_atomic
 
-    stem = "adaptrack_robot_" + module_key(
-        key, _generator_hash(), numba.__version__, np.__version__
-    )
+    stem = "adaptrack_robot_" + module_key(key, generator_hash(), numba.__version__, np.__version__)
     path = Path(default_cache_dir() if cache_dir is None else cache_dir) / f"{stem}.py"
     if not path.is_file():
         header = "import math\n\nimport numba\nimport numpy as np\n\n"
