@@ -1,29 +1,33 @@
 """A 6-joint URDF arm: build and compile time, and evaluation speed against Pinocchio.
 
-1. Build + compile: a fresh process loads the URDF and makes the first call of
-   the numba ``tau``, ``M`` and base-regressor kernels, with an empty kernel
-   cache (cold) and then again with the cache it left (warm: the modules are
-   found under the model's content hash, so neither the symbolic programs nor
-   the machine code are built again). Process start and ``import adaptrack``
-   are reported separately.
+1. Build + compile: a fresh process loads the URDF, makes the first call of
+   the numba ``tau``, ``M`` and base-regressor kernels and asks for the base
+   parameters, with an empty kernel cache (cold) and then again with the cache
+   it left (warm: the modules and the base parameters are found under the
+   model's content hash, so neither the symbolic programs nor the machine code
+   nor the base-parameter reduction are computed again). ``import
+   adaptrack.robots`` is reported separately (it is not part of the build).
 2. Evaluation, in one process: adaptrack's compiled ``tau(q, qd, qdd)``,
    ``M(q)`` and regressor ``Y(q, qd, qdd)`` (the public methods, which check
    their arguments, and the raw kernels) against Pinocchio's ``rnea``, ``crba``
    and ``computeJointTorqueRegressor`` called from Python; minimum over repeats
-   of the time per call, and the ratio adaptrack / Pinocchio. The same
-   straight-line code run by the interpreter (``backend="python"``, no compile
-   step) is timed too, as the alternative to numba.
+   of the time per call, and the ratio adaptrack / Pinocchio (below 1:
+   adaptrack is faster). The same straight-line code run by the interpreter
+   (``backend="python"``, no compile step) is timed too, as the alternative to
+   numba.
 3. A Slotine-Li run of the arm over 10 s (``simulate_robot``, the compiled closed
-   loop): in a fresh process with the warm kernel cache, the time to make the
-   law (which computes the base parameters) and the first run; then, in that
+   loop): in a fresh process with the kernel cache of sections 1-2, the time to
+   make the law (base parameters from the cache) and the first run (which
+   compiles the Slotine-Li regressor and the reference); then, in that
    process, the minimum over repeats of the time per run, with the solver's
    right-hand-side evaluations and the time per evaluation.
 
 The arm: the UR5 of ``example-robot-data`` when that package is installed,
 otherwise the 6-joint test arm ``tests/robots/data/chain6.urdf``.
 
-Run: ``python benchmarks/bench_robots.py [--repeats 5] [--calls 20000]``
-(needs ``pip install pin``; ``example-robot-data`` optional).
+Run: ``python benchmarks/bench_robots.py [--repeats 5] [--calls 20000] [--json]``
+(needs ``pip install pin``; ``example-robot-data`` optional). ``--json`` prints
+one JSON object with every number instead of the table.
 """
 
 from __future__ import annotations
@@ -92,8 +96,10 @@ t4 = time.perf_counter()
 dyn.regressor(q, q, q)
 dyn.theta
 t5 = time.perf_counter()
+robot.base_parameters
+t6 = time.perf_counter()
 print(json.dumps({"import": t1 - t0, "load": t2 - t1, "tau": t3 - t2, "M": t4 - t3,
-                  "Y": t5 - t4, "build_compile": t5 - t1}))
+                  "Y": t5 - t4, "base": t6 - t5, "build_compile": t6 - t1}))
 """
 
 
@@ -105,45 +111,30 @@ def arm() -> Path:
     return ROOT / "tests" / "robots" / "data" / "chain6.urdf"
 
 
-def build_times(path: Path) -> dict[str, dict[str, float]]:
-    out = {}
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "ADAPTRACK_CACHE_DIR": cache}
-        env["PYTHONPATH"] = str(ROOT / "src") + os.pathsep + env.get("PYTHONPATH", "")
-        for label in ("cold", "warm"):
-            res = subprocess.run(
-                [sys.executable, "-c", _CHILD, str(path)],
-                env=env,
-                capture_output=True,
-                text=True,
-                check=True,
-            )
-            out[label] = json.loads(res.stdout.strip().splitlines()[-1])
-    return out
-
-
-def slotine_li_run(path: Path, repeats: int) -> dict[str, float]:
-    """Section 3 in a fresh process (the kernel cache of the caller's environment)."""
-    env = {**os.environ}
+def _child(script: str, cache: str, *args: str) -> dict:
+    env = {**os.environ, "ADAPTRACK_CACHE_DIR": cache}
     env["PYTHONPATH"] = str(ROOT / "src") + os.pathsep + env.get("PYTHONPATH", "")
     res = subprocess.run(
-        [sys.executable, "-c", _SLOTINE_LI, str(path), str(repeats)],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
+        [sys.executable, "-c", script, *args], env=env, capture_output=True, text=True, check=True
     )
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
-def per_call(fn, args, calls: int, repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t = time.perf_counter()
-        for _ in range(calls):
-            fn(*args)
-        best = min(best, (time.perf_counter() - t) / calls)
-    return best
+def build_times(path: Path, cache: str) -> dict[str, dict[str, float]]:
+    """Section 1: a fresh process on the empty folder ``cache`` (cold), then another (warm)."""
+    return {label: _child(_CHILD, cache, str(path)) for label in ("cold", "warm")}
+
+
+def slotine_li_run(path: Path, cache: str, repeats: int) -> dict[str, float]:
+    """Section 3 in a fresh process (the kernel cache ``cache``)."""
+    return _child(_SLOTINE_LI, cache, str(path), str(repeats))
+
+
+def per_call(fn, args, calls: int) -> float:
+    t = time.perf_counter()
+    for _ in range(calls):
+        fn(*args)
+    return (time.perf_counter() - t) / calls
 
 
 def evaluation(
@@ -188,11 +179,15 @@ def evaluation(
             (pin.computeJointTorqueRegressor, (model, data, q, qd, qdd)),
         ),
     ):
-        t_ours = per_call(*ours, calls, repeats)
-        t_raw = per_call(*raw, calls, repeats)
-        t_py = per_call(*py, max(1, calls // 20), repeats)
-        t_ref = per_call(*ref, calls, repeats)
-        rows.append((label, t_ours, t_raw, t_py, t_ref))
+        # the four timed in turn within each repeat, so that a change of the machine's
+        # load between repeats affects them alike; the minimum of each over the repeats
+        best = [float("inf")] * 4
+        for _ in range(repeats):
+            for k, (fn, fargs, count) in enumerate(
+                ((*ours, calls), (*raw, calls), (*py, max(1, calls // 20)), (*ref, calls))
+            ):
+                best[k] = min(best[k], per_call(fn, fargs, count))
+        rows.append((label, *best))
     return rows
 
 
@@ -200,27 +195,48 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--calls", type=int, default=20000)
+    ap.add_argument("--json", action="store_true", help="print one JSON object instead")
     args = ap.parse_args()
     path = arm()
+    with tempfile.TemporaryDirectory() as cache:
+        times = build_times(path, cache)
+        os.environ["ADAPTRACK_CACHE_DIR"] = cache  # section 2 loads the kernels of section 1
+        rows = evaluation(path, args.calls, args.repeats)
+        sl = slotine_li_run(path, cache, args.repeats)
+    kernels = {
+        label.split(" / ")[0]: {
+            "pinocchio": label.split(" / ")[1],
+            "public_us": t_ours * 1e6,
+            "raw_us": t_raw * 1e6,
+            "python_us": t_py * 1e6,
+            "pinocchio_us": t_ref * 1e6,
+            "public_ratio": t_ours / t_ref,
+            "raw_ratio": t_raw / t_ref,
+        }
+        for label, t_ours, t_raw, t_py, t_ref in rows
+    }
+    if args.json:
+        out = {"arm": path.name, "repeats": args.repeats, "calls": args.calls}
+        out |= {"build": times, "kernels": kernels, "slotine_li_10s": sl}
+        print(json.dumps(out, indent=2))
+        return
     print(f"arm: {path.name}")
-    times = build_times(path)
     for label, t in times.items():
         print(
-            f"{label}: import {t['import']:.2f} s; load URDF {t['load']:.2f} s; first call of "
-            f"tau {t['tau']:.2f} s, M {t['M']:.2f} s, Y {t['Y']:.2f} s; "
-            f"build + compile {t['build_compile']:.2f} s"
+            f"{label}: import {t['import']:.2f} s (not counted); load URDF {t['load']:.2f} s; "
+            f"first call of tau {t['tau']:.2f} s, M {t['M']:.2f} s, Y {t['Y']:.2f} s; "
+            f"base parameters {t['base']:.2f} s; build + compile {t['build_compile']:.2f} s"
         )
     print(
         f"{'per call':34s} {'adaptrack':>11s} {'raw kernel':>11s} {'python':>11s} "
-        f"{'Pinocchio':>11s}  ratios to Pinocchio"
+        f"{'Pinocchio':>11s}  adaptrack / Pinocchio: public, raw, python"
     )
-    for label, t_ours, t_raw, t_py, t_ref in evaluation(path, args.calls, args.repeats):
+    for label, t_ours, t_raw, t_py, t_ref in rows:
         print(
             f"{label:34s} {t_ours * 1e6:9.2f} us {t_raw * 1e6:9.2f} us {t_py * 1e6:9.1f} us "
             f"{t_ref * 1e6:9.2f} us  {t_ours / t_ref:5.2f} / {t_raw / t_ref:5.2f} / "
             f"{t_py / t_ref:5.0f}"
         )
-    sl = slotine_li_run(path, args.repeats)
     print(
         f"Slotine-Li, 10 s run: make the law {sl['law']:.2f} s (base parameters), first run "
         f"{sl['first_run']:.2f} s, then {sl['run']:.3f} s per run ({sl['nfev']} evaluations, "

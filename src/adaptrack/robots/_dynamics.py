@@ -55,6 +55,10 @@ class Dynamics:
         if backend not in BACKENDS:
             raise ProblemsError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
         self._modules: dict[str, Any] = {}
+        # numba kernels, called on the arguments as given: their signature and length
+        # checks refuse anything else (TypeError, ValueError), which then takes the
+        # converting path; what a control loop passes (float64 vectors) skips it
+        self._direct: dict[str, Callable[..., np.ndarray]] = {}
         self._shape = (robot.n,)
 
     def _module(self, name: str) -> Any:
@@ -74,7 +78,11 @@ class Dynamics:
         return module
 
     def kernel(self, name: str) -> Callable[..., np.ndarray]:
-        """The compiled function of program ``name`` (float64 arrays in, 2-D array out).
+        """The compiled function of program ``name`` (float64 vectors in, 2-D array out).
+
+        The numba kernels take writable C-contiguous float64 vectors only (any
+        other argument is a TypeError, a wrong length a ValueError); the
+        methods of this class convert and check their arguments.
 
         Parameters
         ----------
@@ -82,7 +90,10 @@ class Dynamics:
             A program name; see :meth:`Manipulator.program` for the names and
             their inputs.
         """
-        return self._module(name).kernel  # type: ignore[no-any-return]
+        kernel: Callable[..., np.ndarray] = self._module(name).kernel
+        if self.backend == "numba":
+            self._direct[name] = kernel
+        return kernel
 
     @cached_property
     def theta(self) -> np.ndarray:
@@ -92,7 +103,8 @@ class Dynamics:
     def _vec(self, value: Any, what: str) -> np.ndarray:
         # fast path: a float64 vector as the kernels take it (this runs in control loops)
         if type(value) is np.ndarray and value.shape == self._shape and value.dtype is _F64:
-            if value.flags.c_contiguous:
+            flags = value.flags
+            if flags.c_contiguous and flags.writeable:
                 return value
         arr = np.ascontiguousarray(value, dtype=np.float64)
         if arr.shape != (self.robot.n,):
@@ -100,7 +112,16 @@ class Dynamics:
                 f"{what} must be a vector of {self.robot.n} numbers; got shape {arr.shape}",
                 where=self.robot.name,
             )
-        return arr
+        return arr if arr.flags.writeable else arr.copy()  # numba types read-only apart
+
+    def _call(self, name: str, args: tuple[Any, ...], whats: tuple[str, ...]) -> np.ndarray:
+        kernel = self._direct.get(name)
+        if kernel is not None:
+            try:
+                return kernel(*args)
+            except (TypeError, ValueError):
+                pass  # as in tau
+        return self.kernel(name)(*(self._vec(a, w) for a, w in zip(args, whats, strict=True)))
 
     def tau(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
         """``M(q) qdd + C(q, qd) qd + g(q)``.
@@ -114,6 +135,12 @@ class Dynamics:
         qdd
             Joint accelerations (n numbers).
         """
+        kernel = self._direct.get("tau")
+        if kernel is not None:
+            try:
+                return kernel(q, qd, qdd)[:, 0]
+            except (TypeError, ValueError):
+                pass  # not three float64 vectors of length n: convert them or say why not
         out = self.kernel("tau")(self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd"))
         return out[:, 0]
 
@@ -125,7 +152,7 @@ class Dynamics:
         q
             Joint positions (n numbers).
         """
-        return self.kernel("M")(self._vec(q, "q"))
+        return self._call("M", (q,), ("q",))
 
     def coriolis(self, q: Any, qd: Any) -> np.ndarray:
         """``C(q, qd) qd``.
@@ -137,7 +164,7 @@ class Dynamics:
         qd
             Joint velocities (n numbers).
         """
-        return self.kernel("Cqd")(self._vec(q, "q"), self._vec(qd, "qd"))[:, 0]
+        return self._call("Cqd", (q, qd), ("q", "qd"))[:, 0]
 
     def coriolis_matrix(self, q: Any, qd: Any) -> np.ndarray:
         """The Christoffel ``C(q, qd)``.
@@ -149,7 +176,7 @@ class Dynamics:
         qd
             Joint velocities (n numbers).
         """
-        return self.kernel("C")(self._vec(q, "q"), self._vec(qd, "qd"))
+        return self._call("C", (q, qd), ("q", "qd"))
 
     def gravity(self, q: Any) -> np.ndarray:
         """``g(q)``.
@@ -159,7 +186,7 @@ class Dynamics:
         q
             Joint positions (n numbers).
         """
-        return self.kernel("g")(self._vec(q, "q"))[:, 0]
+        return self._call("g", (q,), ("q",))[:, 0]
 
     def regressor(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
         """``Y(q, qd, qdd)`` over the base parameters (n x r).
@@ -173,6 +200,12 @@ class Dynamics:
         qdd
             Joint accelerations (n numbers).
         """
+        kernel = self._direct.get("Y")
+        if kernel is not None:
+            try:
+                return kernel(q, qd, qdd)
+            except (TypeError, ValueError):
+                pass  # as in tau
         return self.kernel("Y")(self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd"))
 
     def standard_regressor(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
@@ -187,9 +220,7 @@ class Dynamics:
         qdd
             Joint accelerations (n numbers).
         """
-        return self.kernel("Y_standard")(
-            self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd")
-        )
+        return self._call("Y_standard", (q, qd, qdd), ("q", "qd", "qdd"))
 
     def slotine_li_regressor(self, q: Any, qd: Any, qr_d: Any, qr_dd: Any) -> np.ndarray:
         """``Y(q, qd, qr', qr'')`` with ``Y theta = M qr'' + C(q, qd) qr' + g``.
@@ -205,9 +236,7 @@ class Dynamics:
         qr_dd
             Reference acceleration qr'' (n numbers).
         """
-        return self.kernel("Y_slotine_li")(
-            self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qr_d, "qr'"), self._vec(qr_dd, "qr''")
-        )
+        return self._call("Y_slotine_li", (q, qd, qr_d, qr_dd), ("q", "qd", "qr'", "qr''"))
 
     def mass_matrix_derivative(self, q: Any, qd: Any) -> np.ndarray:
         """``Mdot = sum_k dM/dq_k qd_k`` (the symbolic time derivative, compiled).
@@ -219,4 +248,4 @@ class Dynamics:
         qd
             Joint velocities (n numbers).
         """
-        return self.kernel("Mdot")(self._vec(q, "q"), self._vec(qd, "qd"))
+        return self._call("Mdot", (q, qd), ("q", "qd"))

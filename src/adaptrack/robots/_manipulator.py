@@ -203,6 +203,10 @@ class Manipulator:
                 f"unknown program {name!r}; expected one of {', '.join(PROGRAMS)}", where=self.name
             )
         cache = self._programs
+        if name == "Y" and name not in cache:
+            # the base columns of the standard program (built anyway for the base
+            # parameters): the same text as building them alone, and one build less
+            cache[name] = self.program("Y_standard").columns(self.base_parameters.columns)
         if name not in cache:
             p = self._passes()
             if name == "tau":
@@ -215,8 +219,6 @@ class Manipulator:
                 cache[name] = p.coriolis_matrix()
             elif name == "g":
                 cache[name] = p.gravity()
-            elif name == "Y":
-                cache[name] = p.regressor(self.base_parameters.columns)
             elif name == "Y_standard":
                 cache[name] = p.regressor(range(10 * self.n))
             elif name == "Y_slotine_li":

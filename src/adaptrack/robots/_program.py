@@ -117,6 +117,21 @@ class Program:
     assignments: tuple[tuple[sp.Symbol, sp.Expr], ...]
     outputs: sp.ImmutableMatrix
 
+    def columns(self, columns: Sequence[int]) -> Program:
+        """The program of the output columns ``columns`` only (unused temporaries dropped).
+
+        The same program as building those columns alone with a fresh builder:
+        the passes make the same temporaries in the same order either way.
+        """
+        outputs = sp.ImmutableMatrix(self.outputs[:, list(columns)])
+        used = set().union(*(e.free_symbols for e in outputs)) if outputs else set()
+        needed = _needed(self.assignments, used)
+        return Program(
+            inputs=self.inputs,
+            assignments=tuple((s, e) for s, e in self.assignments if s in needed),
+            outputs=outputs,
+        )
+
     def expand(self) -> sp.ImmutableMatrix:
         """The outputs as expressions of the inputs only (temporaries substituted)."""
         env: dict[sp.Symbol, sp.Expr] = {}
@@ -167,24 +182,37 @@ class _Printer(PythonCodePrinter):
         return super()._print_Pow(expr, rational=rational)
 
 
+def signature(program: Program) -> str:
+    """The numba signature of the program's function: float64 C vectors to a 2-D C array."""
+    return f"float64[:, ::1]({', '.join(['float64[::1]'] * len(program.inputs))})"
+
+
 def source(program: Program, name: str, decorator: str = "") -> str:
-    """The text of ``def name(args...)`` returning the outputs as a 2-D float array."""
+    """The text of ``def name(args...)`` returning the outputs as a 2-D float array.
+
+    The function first checks the length of each argument (a ValueError): the
+    compiled code reads the entries without bounds checks.
+    """
     printer = _Printer({"fully_qualified_modules": True, "standard": "python3"})
     args = [n for n, _ in program.inputs]
     lines = [f"{decorator}def {name}({', '.join(args)}):"]
+    for arg, syms in program.inputs:
+        lines.append(f"    if {arg}.shape[0] != {len(syms)}:")
+        lines.append(f"        raise ValueError('{arg} must have {len(syms)} entries')")
     for arg, syms in program.inputs:
         for i, s in enumerate(syms):
             lines.append(f"    {s} = {arg}[{i}]")
     rows, cols = program.outputs.shape
     for s, e in program.assignments:
         lines.append(f"    {s} = {printer.doprint(e)}")
-    lines.append(f"    out = np.zeros(({rows}, {cols}))")
+    # a flat buffer reshaped at the end: numba types a scalar index faster than a pair
+    lines.append(f"    out = np.zeros({rows * cols})")
     for i in range(rows):
         for j in range(cols):
             e = program.outputs[i, j]
             if e != 0:
-                lines.append(f"    out[{i}, {j}] = {printer.doprint(e)}")
-    lines.append("    return out")
+                lines.append(f"    out[{i * cols + j}] = {printer.doprint(e)}")
+    lines.append(f"    return out.reshape(({rows}, {cols}))")
     return "\n".join(lines) + "\n"
 
 
@@ -238,15 +266,19 @@ def compile_program(
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
 
-    def text(decorator: str) -> str:
+    def text(numba_decorator: bool) -> str:
         extra = "".join(
             f"{k} = {tuple(float(x) for x in v)!r}\n" for k, v in (constants or dict)().items()
         )
-        return extra + "\n\n" + source(build(), name, decorator=decorator)
+        program = build()
+        # An explicit signature compiles the one specialisation at import and makes
+        # any other argument type a TypeError (never a silent second compilation).
+        decorator = f'@numba.njit("{signature(program)}", cache=True)\n' if numba_decorator else ""
+        return extra + "\n\n" + source(program, name, decorator=decorator)
 
     if backend == "python":
         namespace: dict[str, Any] = {"math": math, "np": np}
-        code = compile(text(""), f"<adaptrack.robots {name}>", "exec")
+        code = compile(text(False), f"<adaptrack.robots {name}>", "exec")
         exec(code, namespace)  # generated from the model's own program, never from file text
         return SimpleNamespace(**namespace)
     import numba
@@ -258,5 +290,5 @@ def compile_program(
     path = Path(default_cache_dir() if cache_dir is None else cache_dir) / f"{stem}.py"
     if not path.is_file():
         header = "import math\n\nimport numba\nimport numpy as np\n\n"
-        write_atomic(path, header + text("@numba.njit(cache=True)\n"))
+        write_atomic(path, header + text(True))
     return import_module_file(path, stem)
