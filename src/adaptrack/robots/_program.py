@@ -122,6 +122,11 @@ class Program:
 
         The same program as building those columns alone with a fresh builder:
         the passes make the same temporaries in the same order either way.
+
+        Parameters
+        ----------
+        columns
+            Indices of the output columns to keep, in the order wanted.
         """
         outputs = sp.ImmutableMatrix(self.outputs[:, list(columns)])
         used = set().union(*(e.free_symbols for e in outputs)) if outputs else set()
@@ -183,7 +188,13 @@ class _Printer(PythonCodePrinter):
 
 
 def signature(program: Program) -> str:
-    """The numba signature of the program's function: float64 C vectors to a 2-D C array."""
+    """The numba signature of the program's function: float64 C vectors to a 2-D C array.
+
+    Parameters
+    ----------
+    program
+        The program (one vector argument per input).
+    """
     return f"float64[:, ::1]({', '.join(['float64[::1]'] * len(program.inputs))})"
 
 
