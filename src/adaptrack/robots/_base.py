@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
-import scipy.linalg
 import sympy as sp
 
 __all__ = ["BaseParameters", "assemble", "base_parameters"]
@@ -106,6 +105,8 @@ def base_parameters(
     standard_names, standard_symbols, standard_values
         Names, symbols and values of the 10 n standard parameters.
     """
+    import scipy.linalg  # only here: a warm process reads the result from the cache
+
     w = np.vstack([regressor(*s) for s in _random_states(n, _STATES, 20260101)])
     scale = np.linalg.norm(w, axis=0)
     nonzero = scale > 1e-300
@@ -157,8 +158,15 @@ def assemble(
         grouped = any(beta[row, k] != 0 for k in dependent)
         names.append(standard_names[j] + ("_r" if grouped else ""))
     beta_np = np.array(beta.tolist(), dtype=float)
-    theta = sp.Matrix(standard_symbols)
-    expressions = tuple(sp.expand((beta[row, :] * theta)[0, 0]) for row in range(beta.rows))
+    # the sum of the nonzero terms: the expression the row times theta expands to
+    expressions = tuple(
+        sp.expand(
+            sp.Add(
+                *(beta[row, j] * standard_symbols[j] for j in range(beta.cols) if beta[row, j] != 0)
+            )
+        )
+        for row in range(beta.rows)
+    )
     values = tuple(float(v) for v in beta_np @ np.asarray(standard_values, dtype=float))
     return BaseParameters(
         names=tuple(names),
