@@ -105,13 +105,11 @@ def base_parameters(
     standard_names, standard_symbols, standard_values
         Names, symbols and values of the 10 n standard parameters.
     """
-    import scipy.linalg  # only here: a warm process reads the result from the cache
-
     w = np.vstack([regressor(*s) for s in _random_states(n, _STATES, 20260101)])
     scale = np.linalg.norm(w, axis=0)
     nonzero = scale > 1e-300
     ws = w / np.where(nonzero, scale, 1.0)
-    _, r = scipy.linalg.qr(ws, mode="economic")
+    r = np.linalg.qr(ws, mode="r")
     diag = np.abs(np.diag(r))
     top = diag.max() if diag.size else 0.0
     independent = [j for j in range(w.shape[1]) if nonzero[j] and diag[j] > _RANK_TOL * top]

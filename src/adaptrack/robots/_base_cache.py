@@ -6,8 +6,8 @@ a 6-joint arm, in every process that asks for them, even when every kernel
 comes from the cache. The result is a function of the model alone, so it is
 written as JSON into the kernel cache folder, under a key of the model's
 content hash, the code that generates kernels and base parameters, and the
-versions of adaptrack, NumPy and SciPy (the QR and least-squares results it
-rests on). A later process reads the grouping back (the column indices and
+versions of adaptrack and NumPy (the QR and least-squares results it rests
+on). A later process reads the grouping back (the column indices and
 the entries of ``beta``: exact rationals as integer pairs, floats as their
 shortest round-tripping text) and assembles the :class:`BaseParameters` from
 it with the same function a fresh computation ends with, so names,
@@ -36,14 +36,12 @@ _FORMAT = 1
 
 
 def _path(key: str, cache_dir: Any) -> Path:
-    import scipy
-
     from .._version import __version__
     from ..codegen import default_cache_dir
     from ..codegen._cache import module_key
     from ._program import generator_hash
 
-    stem = module_key(key, generator_hash(), __version__, np.__version__, scipy.__version__)
+    stem = module_key(key, generator_hash(), __version__, np.__version__)
     folder = Path(default_cache_dir() if cache_dir is None else cache_dir)
     return folder / f"adaptrack_robot_{stem}.base.json"
 
