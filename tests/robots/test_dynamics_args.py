@@ -13,8 +13,9 @@ from adaptrack.robots import load_robot
 
 
 @pytest.fixture(scope="module")
-def dyn(tmp_path_factory):
-    return load_robot("arm2_ex6_4_1").compile(cache_dir=tmp_path_factory.mktemp("kernels"))
+def dyn():
+    # the default kernel cache: the other robot tests compile the same kernels
+    return load_robot("arm2_ex6_4_1").compile()
 
 
 def _forms(v: np.ndarray) -> dict[str, object]:
