@@ -59,6 +59,9 @@ class Dynamics:
         # checks refuse anything else (TypeError, ValueError), which then takes the
         # converting path; what a control loop passes (float64 vectors) skips it
         self._direct: dict[str, Callable[..., np.ndarray]] = {}
+        # tau's and Y's also as attributes: one dictionary look-up less per call
+        self._tau: Callable[..., np.ndarray] | None = None
+        self._y: Callable[..., np.ndarray] | None = None
         self._shape = (robot.n,)
 
     def _module(self, name: str) -> Any:
@@ -93,6 +96,8 @@ class Dynamics:
         kernel: Callable[..., np.ndarray] = self._module(name).kernel
         if self.backend == "numba":
             self._direct[name] = kernel
+            self._tau = self._direct.get("tau")
+            self._y = self._direct.get("Y")
         return kernel
 
     @cached_property
@@ -135,14 +140,15 @@ class Dynamics:
         qdd
             Joint accelerations (n numbers).
         """
-        kernel = self._direct.get("tau")
+        kernel = self._tau
         if kernel is not None:
             try:
-                return kernel(q, qd, qdd)[:, 0]
+                # ravel: the same view of the n x 1 result as [:, 0], made 3x faster
+                return kernel(q, qd, qdd).ravel()
             except (TypeError, ValueError):
                 pass  # not three float64 vectors of length n: convert them or say why not
         out = self.kernel("tau")(self._vec(q, "q"), self._vec(qd, "qd"), self._vec(qdd, "qdd"))
-        return out[:, 0]
+        return out.ravel()
 
     def mass_matrix(self, q: Any) -> np.ndarray:
         """``M(q)``.
@@ -164,7 +170,7 @@ class Dynamics:
         qd
             Joint velocities (n numbers).
         """
-        return self._call("Cqd", (q, qd), ("q", "qd"))[:, 0]
+        return self._call("Cqd", (q, qd), ("q", "qd")).ravel()
 
     def coriolis_matrix(self, q: Any, qd: Any) -> np.ndarray:
         """The Christoffel ``C(q, qd)``.
@@ -186,7 +192,7 @@ class Dynamics:
         q
             Joint positions (n numbers).
         """
-        return self._call("g", (q,), ("q",))[:, 0]
+        return self._call("g", (q,), ("q",)).ravel()
 
     def regressor(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
         """``Y(q, qd, qdd)`` over the base parameters (n x r).
@@ -200,7 +206,7 @@ class Dynamics:
         qdd
             Joint accelerations (n numbers).
         """
-        kernel = self._direct.get("Y")
+        kernel = self._y
         if kernel is not None:
             try:
                 return kernel(q, qd, qdd)
