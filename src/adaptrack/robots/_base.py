@@ -30,10 +30,9 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
-import scipy.linalg
 import sympy as sp
 
-__all__ = ["BaseParameters", "base_parameters"]
+__all__ = ["BaseParameters", "assemble", "base_parameters"]
 
 _STATES = 40
 _RANK_TOL = 1e-9
@@ -110,7 +109,7 @@ def base_parameters(
     scale = np.linalg.norm(w, axis=0)
     nonzero = scale > 1e-300
     ws = w / np.where(nonzero, scale, 1.0)
-    _, r = scipy.linalg.qr(ws, mode="economic")
+    r = np.linalg.qr(ws, mode="r")
     diag = np.abs(np.diag(r))
     top = diag.max() if diag.size else 0.0
     independent = [j for j in range(w.shape[1]) if nonzero[j] and diag[j] > _RANK_TOL * top]
@@ -130,16 +129,46 @@ def base_parameters(
         err = np.abs(y[:, independent] @ beta_np - y).max()
         if err > _CHECK_TOL * max(1.0, np.abs(y).max()):
             raise RuntimeError(f"base parameter grouping fails by {err:.3g}")  # a bug
+    return assemble(tuple(independent), beta, standard_names, standard_symbols, standard_values)
+
+
+def assemble(
+    columns: tuple[int, ...],
+    beta: sp.MatrixBase,
+    standard_names: tuple[str, ...],
+    standard_symbols: tuple[sp.Symbol, ...],
+    standard_values: np.ndarray,
+) -> BaseParameters:
+    """The :class:`BaseParameters` of a grouping (names, expressions and values from it).
+
+    Parameters
+    ----------
+    columns
+        Indices of the independent standard parameters.
+    beta
+        The ``len(columns) x 10 n`` grouping matrix (exact rationals or floats).
+    standard_names, standard_symbols, standard_values
+        Names, symbols and values of the 10 n standard parameters.
+    """
+    dependent = [j for j in range(beta.cols) if j not in columns]
     names = []
-    for row, j in enumerate(independent):
+    for row, j in enumerate(columns):
         grouped = any(beta[row, k] != 0 for k in dependent)
         names.append(standard_names[j] + ("_r" if grouped else ""))
-    theta = sp.Matrix(standard_symbols)
-    expressions = tuple(sp.expand((beta[row, :] * theta)[0, 0]) for row in range(beta.rows))
+    beta_np = np.array(beta.tolist(), dtype=float)
+    # the sum of the nonzero terms: the expression the row times theta expands to
+    expressions = tuple(
+        sp.expand(
+            sp.Add(
+                *(beta[row, j] * standard_symbols[j] for j in range(beta.cols) if beta[row, j] != 0)
+            )
+        )
+        for row in range(beta.rows)
+    )
     values = tuple(float(v) for v in beta_np @ np.asarray(standard_values, dtype=float))
     return BaseParameters(
         names=tuple(names),
-        columns=tuple(independent),
+        columns=tuple(columns),
         beta=sp.ImmutableMatrix(beta),
         expressions=expressions,
         values=values,

@@ -13,6 +13,7 @@ import sympy as sp
 
 from .._errors import ModelError, ProblemsError
 from ._base import BaseParameters, base_parameters
+from ._base_cache import cached_base_parameters
 from ._chain import PARAMETER_NAMES, Joint, Link, standard_parameters
 from ._program import Program, compile_program
 from ._rnea import Chain, Passes
@@ -202,6 +203,10 @@ class Manipulator:
                 f"unknown program {name!r}; expected one of {', '.join(PROGRAMS)}", where=self.name
             )
         cache = self._programs
+        if name == "Y" and name not in cache:
+            # the base columns of the standard program (built anyway for the base
+            # parameters): the same text as building them alone, and one build less
+            cache[name] = self.program("Y_standard").columns(self.base_parameters.columns)
         if name not in cache:
             p = self._passes()
             if name == "tau":
@@ -214,8 +219,6 @@ class Manipulator:
                 cache[name] = p.coriolis_matrix()
             elif name == "g":
                 cache[name] = p.gravity()
-            elif name == "Y":
-                cache[name] = p.regressor(self.base_parameters.columns)
             elif name == "Y_standard":
                 cache[name] = p.regressor(range(10 * self.n))
             elif name == "Y_slotine_li":
@@ -237,12 +240,22 @@ class Manipulator:
 
     @cached_property
     def base_parameters(self) -> BaseParameters:
-        """The base (identifiable) parameters, see :mod:`adaptrack.robots._base`."""
-        fn = compile_program(
-            lambda: self.program("Y_standard"), "kernel", key="", backend="python"
-        ).kernel
+        """The base (identifiable) parameters, see :mod:`adaptrack.robots._base`.
+
+        Computed once per model and kept in the kernel cache folder (a later
+        process reads them back, identical to the last bit).
+        """
         values = np.array([float(v) for v in self.standard_values])
-        return base_parameters(fn, self.n, self.standard_names, self.standard_symbols, values)
+
+        def compute() -> BaseParameters:
+            fn = compile_program(
+                lambda: self.program("Y_standard"), "kernel", key="", backend="python"
+            ).kernel
+            return base_parameters(fn, self.n, self.standard_names, self.standard_symbols, values)
+
+        return cached_base_parameters(
+            self.content_hash, compute, self.standard_names, self.standard_symbols, values
+        )
 
     # ------------------------------------------------------------------ symbolic
     # The symbolic forms expand the straight-line programs: practical for small n;
