@@ -11,6 +11,7 @@ polynomial ring instead (``_polynomial.py``), which collects terms as it goes.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import sympy as sp
@@ -182,8 +183,14 @@ def lie_bracket(f: sp.MatrixBase, g: sp.MatrixBase, x: Sequence[sp.Symbol]) -> s
     Matrix([[-cos(x2), 0]])
     """
     f, g = _col(f), _col(g)
-    X = sp.ImmutableMatrix(list(x))
-    return (g.jacobian(X) * f - f.jacobian(X) * g).as_immutable()
+    return (_field_jacobian(g, tuple(x)) * f - _field_jacobian(f, tuple(x)) * g).as_immutable()
+
+
+@functools.lru_cache(maxsize=64)
+def _field_jacobian(v: sp.ImmutableMatrix, x: tuple[sp.Symbol, ...]) -> sp.ImmutableMatrix:
+    """``dv/dx``, remembered: the drift f enters every bracket ``[f, ad_f^k g]`` of a
+    linearizability test and of the structure checks."""
+    return v.jacobian(sp.ImmutableMatrix(list(x))).as_immutable()
 
 
 def ad(

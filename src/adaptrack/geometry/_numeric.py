@@ -60,16 +60,100 @@ def random_points(
 #: long chain) CSE costs more than it saves for the few evaluations made here.
 _CSE_MAX_OPS = 2000
 
+# One-argument functions the direct evaluator knows, with their mpmath
+# counterparts (the ones lambdify's mpmath printer uses for the same names).
+_FUNCTIONS: dict[str, Any] = {
+    name: getattr(mpmath, name)
+    for name in (
+        "sin", "cos", "tan", "exp", "log", "sqrt", "sinh", "cosh", "tanh",
+        "asin", "acos", "atan", "asinh", "acosh", "atanh", "sign",
+    )
+}  # fmt: skip
+_FUNCTIONS["Abs"] = abs
+
+
+class _Unsupported(Exception):
+    """A node the direct evaluator does not know (the matrix is lambdified instead)."""
+
+
+def _supported(entries: Sequence[sp.Expr]) -> bool:
+    """Whether every node of ``entries`` is one the direct evaluator knows."""
+    seen: set[sp.Basic] = set()
+    todo = list(entries)
+    while todo:
+        e = todo.pop()
+        if e in seen:
+            continue
+        seen.add(e)
+        if e.is_Symbol or e.is_Rational or e.is_Float or e in (sp.pi, sp.E):
+            continue
+        if e.is_Add or e.is_Mul or e.is_Pow:
+            todo.extend(e.args)
+        elif isinstance(e, sp.Function) and type(e).__name__ in _FUNCTIONS and len(e.args) == 1:
+            todo.append(e.args[0])
+        else:
+            return False
+    return True
+
+
+def _evaluate(entries: Sequence[sp.Expr], values: Mapping[sp.Basic, Any]) -> list[Any]:
+    """``entries`` at ``values`` (mpmath numbers), each shared subtree evaluated once.
+
+    Evaluating the tree directly costs one mpmath operation per node; compiling it
+    first (lambdify prints the tree as Python source) costs far more than the handful
+    of evaluations a rank test makes.
+    """
+    memo: dict[sp.Basic, Any] = dict(values)
+
+    def ev(e: sp.Basic) -> Any:
+        v = memo.get(e)
+        if v is not None:
+            return v
+        if e.is_Rational:
+            v = mpmath.mpf(e.p) / e.q
+        elif e.is_Float:
+            v = mpmath.mpf(e)
+        elif e.is_Add:
+            v = mpmath.fsum(ev(a) for a in e.args)
+        elif e.is_Mul:
+            v = mpmath.fprod(ev(a) for a in e.args)
+        elif e.is_Pow:
+            base, exp = e.args
+            if exp.is_Integer:
+                v = ev(base) ** int(exp)
+            elif exp == sp.S.Half:
+                v = mpmath.sqrt(ev(base))
+            else:
+                v = ev(base) ** ev(exp)
+        elif e is sp.pi:
+            v = +mpmath.pi
+        elif e is sp.E:
+            v = mpmath.e()
+        elif isinstance(e, sp.Function) and type(e).__name__ in _FUNCTIONS:
+            v = _FUNCTIONS[type(e).__name__](ev(e.args[0]))
+        else:  # pragma: no cover - _supported() rules these out
+            raise _Unsupported(str(e))
+        memo[e] = v
+        return v
+
+    return [ev(e) for e in entries]
+
 
 @functools.lru_cache(maxsize=128)
 def _compiled(entries: tuple[sp.Expr, ...], variables: tuple[sp.Symbol, ...]) -> Any:
-    """The lambdified entries (cached: the same matrix is tested at several points)."""
+    """Evaluation of ``entries`` at the mpmath values of ``variables`` (cached).
+
+    Entries made of arithmetic and the functions of ``_FUNCTIONS`` are evaluated by
+    walking their trees; others (Piecewise, Min, ...) are lambdified.
+    """
+    if _supported(entries):
+        return lambda *args: _evaluate(entries, dict(zip(variables, args, strict=True)))
     cse = sum(sp.count_ops(e) for e in entries) <= _CSE_MAX_OPS
     return sp.lambdify(variables, list(entries), modules="mpmath", cse=cse)
 
 
 class NumericMatrix:
-    """A symbolic matrix compiled once (lambdify with CSE) for mpmath evaluation."""
+    """A symbolic matrix prepared once for mpmath evaluation at several points."""
 
     def __init__(self, matrix: sp.MatrixBase, variables: Sequence[sp.Symbol]):
         self.shape = tuple(matrix.shape)

@@ -84,7 +84,6 @@ class _Ring:
                 raise PolynomialError("the atoms' derivatives do not close")
         ordered = sorted(atoms, key=sp.default_sort_key)
         self.to_dummy = {a: sp.Dummy(f"a{k}") for k, a in enumerate(ordered)}
-        self.from_dummy = {d: a for a, d in self.to_dummy.items()}
         free: set[sp.Symbol] = set()
         for e in [*exprs, *derivatives.values()]:
             free |= {s for s in e.free_symbols if isinstance(s, sp.Symbol)}
@@ -93,7 +92,14 @@ class _Ring:
         floats = any(e.has(sp.Float) for e in [*exprs, *derivatives.values()])
         self.ring: PolyRing = PolyRing(gens, sp.RR if floats else sp.QQ)
         self.gen = dict(zip(gens, self.ring.gens, strict=True))
+        # what each generator stands for: expressions are built on the atoms directly
+        # (no pass over the result to put the atoms back in place of the dummies)
+        self.meaning = [*self.x, *others, *ordered]
         self.f = [self.element(fi) for fi in f]
+        n = len(self.x)
+        self.unit = [
+            [self.ring.one if j == i else self.ring.zero for j in range(n)] for i in range(n)
+        ]
         self.atom_derivatives = [
             [
                 (self.gen[self.to_dummy[a]], self.element(d))
@@ -110,10 +116,19 @@ class _Ring:
 
     def element(self, e: sp.Expr) -> Any:
         """``e`` as a ring element (PolynomialError when it is not polynomial)."""
+        known = _ELEMENTS.get(e)
+        if known is not None and known[0] is self:
+            return known[1]
         return self.ring.from_expr(sp.sympify(e).xreplace(self.to_dummy))
 
     def expr(self, p: Any) -> sp.Expr:
-        return p.as_expr().xreplace(self.from_dummy)
+        """``p`` as a SymPy expression, remembered with its element (the next
+        derivative or a Jacobian of the result starts from the element)."""
+        e = p.as_expr(*self.meaning)
+        if len(_ELEMENTS) > _MAX_ELEMENTS:
+            _ELEMENTS.clear()
+        _ELEMENTS[e] = (self, p)
+        return e
 
     def dual_product(self, p: Any, v: Sequence[Any] | None = None) -> Any:
         """``<dp, v>`` in the ring (``v`` defaults to the field f)."""
@@ -130,6 +145,11 @@ class _Ring:
 
 
 _RINGS: dict[tuple[Any, ...], _Ring | None] = {}
+#: Expressions this module built, with their ring and element: Lie derivatives are
+#: differentiated again (the next order, their Jacobian), and converting a long sum
+#: back into the ring costs more than differentiating it.
+_ELEMENTS: dict[sp.Expr, tuple[_Ring, Any]] = {}
+_MAX_ELEMENTS = 4096
 
 
 def polynomial_dual_product(
@@ -161,6 +181,9 @@ def polynomial_dual_product(
     h = sp.sympify(h)
     f = [sp.sympify(fi) for fi in f]
     key = (tuple(f), tuple(x))
+    known = _ELEMENTS.get(h)
+    if known is not None and known[0] is _RINGS.get(key):
+        return known[0].expr(known[0].dual_product(known[1]))
     if _has_denominator(h, x) or any(_has_denominator(fi, x) for fi in f):
         return None
     try:
@@ -177,6 +200,12 @@ def polynomial_dual_product(
 
 def _gradient(e: sp.Expr, x: Sequence[sp.Symbol]) -> list[sp.Expr] | None:
     key = ("gradient", tuple(x))
+    known = _ELEMENTS.get(e)
+    # the ring e was built in, when it has the same coordinates and exact coefficients
+    # (a fresh ring for e alone would have them too: the same derivatives result)
+    if known is not None and known[0].x == tuple(x) and known[0].ring.domain == sp.QQ:
+        own, p = known
+        return [own.expr(own.dual_product(p, own.unit[i])) for i in range(len(x))]
     if _has_denominator(e, x):
         return None
     try:
@@ -185,11 +214,7 @@ def _gradient(e: sp.Expr, x: Sequence[sp.Symbol]) -> list[sp.Expr] | None:
             ring = _Ring([sp.Integer(0)] * len(x), x, e)
             _RINGS[key] = ring
         p = ring.element(e)
-        out = []
-        for i in range(len(x)):
-            unit = [ring.ring.one if j == i else ring.ring.zero for j in range(len(x))]
-            out.append(ring.expr(ring.dual_product(p, unit)))
-        return out
+        return [ring.expr(ring.dual_product(p, ring.unit[i])) for i in range(len(x))]
     except (PolynomialError, CoercionFailed, ValueError, TypeError):
         return None
 
