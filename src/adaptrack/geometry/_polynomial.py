@@ -24,14 +24,14 @@ collected forms would multiply out the common denominator.
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import sympy as sp
 from sympy.polys.polyerrors import CoercionFailed, PolynomialError
 from sympy.polys.rings import PolyRing
 
-__all__ = ["LARGE_OPS", "is_large", "jacobian", "polynomial_dual_product"]
+__all__ = ["LARGE_OPS", "is_large", "jacobian", "polynomial_dual_product", "rename"]
 
 #: ``dual_product`` switches to the ring for expressions with more operations than
 #: this (the Lie derivatives of every bundled plant except the 2-link flexible arm
@@ -250,3 +250,38 @@ def _jacobian(rows: tuple[sp.Expr, ...], x: tuple[sp.Symbol, ...]) -> sp.Immutab
         grad = _gradient(e, x) if is_large(e) else None
         out.append(grad if grad is not None else [sp.diff(e, xi) for xi in x])
     return sp.ImmutableMatrix(out) if out else sp.ImmutableMatrix.zeros(0, len(x))
+
+
+def rename(e: sp.Expr, names: Mapping[sp.Symbol, sp.Symbol]) -> sp.Expr:
+    """``e`` with symbols replaced by other symbols (``p -> p_hat``).
+
+    An expression built in a ring is rebuilt from its element with the new names
+    (no pass over a long sum); others are substituted. Both give SymPy's canonical
+    form of the renamed expression.
+
+    Parameters
+    ----------
+    e
+        An expression.
+    names
+        Old symbol to new symbol.
+
+    Returns
+    -------
+    sympy.Expr
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, p, q = sp.symbols("x1 p q")
+    >>> rename(p * sp.sin(x1), {p: q})
+    q*sin(x1)
+    """
+    e = sp.sympify(e)
+    known = _ELEMENTS.get(e)
+    if known is not None:
+        ring = known[0]
+        if all(old in ring.gen and not any(old in a.free_symbols for a in ring.to_dummy)
+               for old in names):  # fmt: skip
+            return known[1].as_expr(*[names.get(m, m) for m in ring.meaning])
+    return e.subs(names)

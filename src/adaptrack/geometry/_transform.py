@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ._polynomial import jacobian
+from ._polynomial import jacobian, rename
 
 __all__ = ["LinearizingTransformation", "estimate_symbols", "linearizing_transformation"]
 
@@ -127,18 +127,15 @@ def linearizing_transformation(
     ([x1, p_hat*x1 + x2], [0, -x1])
     """
     to_hat = dict(zip(parameters, estimates, strict=True))
-    yhat = sp.ImmutableMatrix(
-        [
-            sp.sympify(e).subs(to_hat)
-            for chain, r in zip(lie, degrees, strict=True)
-            for e in chain[:r]
-        ]
-    )
+    z1 = [e for chain, r in zip(lie, degrees, strict=True) for e in chain[:r]]
+    yhat = sp.ImmutableMatrix([rename(e, to_hat) for e in z1])
     alpha = sp.ImmutableMatrix(
-        [sp.sympify(chain[r]).subs(to_hat) for chain, r in zip(lie, degrees, strict=True)]
+        [rename(chain[r], to_hat) for chain, r in zip(lie, degrees, strict=True)]
     )
     beta = sp.ImmutableMatrix(S).subs(to_hat)
-    dx = jacobian(list(yhat), x)
+    # d yhat/dx is d z1/dx with p renamed: the Jacobian of z1 (the normal form's map)
+    # is computed once, and renaming is cheaper than differentiating again
+    dx = jacobian(z1, x).applyfunc(lambda e: rename(e, to_hat)) if to_hat else jacobian(z1, x)
     dp = jacobian(list(yhat), estimates) if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
     W = sp.ImmutableMatrix(psi)
     for j, uj in enumerate(inputs):
