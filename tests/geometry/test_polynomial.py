@@ -87,3 +87,35 @@ def test_long_chain_analysis_answers():
     assert a.relative_degree.decoupling_matrix == sp.Matrix([[1]])
     assert a.normal_form.z2 == () and a.normal_form.map_rank == 9
     assert dual_product(a.relative_degree.lie[0][1], sp.Matrix([0] * 8 + [1]), plant.states) == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(h=_polynomials(), f=st.tuples(_polynomials(), _polynomials(), _polynomials()))
+def test_expressions_built_from_ring_elements_are_sympys_canonical_forms(h, f):
+    # canonical_expr builds Add/Mul without flattening: it must give exactly the
+    # expression as_expr (which flattens) gives, argument order included
+    from adaptrack.geometry._polynomial import _ELEMENTS, _Ring, canonical_expr
+
+    ring = _Ring(f, X, h)
+    p = ring.dual_product(ring.element(h))
+    for q in (p, ring.element(h), p * p):
+        built = canonical_expr(q, ring.meaning)
+        expected = q.as_expr(*ring.meaning)
+        assert built == expected
+        assert built.args == expected.args
+        assert sp.srepr(built) == sp.srepr(expected)
+    _ELEMENTS.clear()
+
+
+def test_canonical_expr_flattens_generators_that_combine():
+    from adaptrack.geometry._polynomial import _Ring, canonical_expr
+
+    ring = _Ring(
+        (sp.exp(x1), sp.Integer(0), sp.Integer(0)), X, sp.exp(x1) * x2 + sp.Float(0.5) * x3
+    )
+    a = ring.gen[ring.to_dummy[sp.exp(x1)]]
+    X1, X2, X3 = (ring.gen[v] for v in X)
+    q = a**2 * X2 + 3 * a + X3 / 2 + X1 * X2
+    built = canonical_expr(q, ring.meaning)
+    assert built == q.as_expr(*ring.meaning)
+    assert built.has(sp.exp(2 * x1))

@@ -124,7 +124,7 @@ class _Ring:
     def expr(self, p: Any) -> sp.Expr:
         """``p`` as a SymPy expression, remembered with its element (the next
         derivative or a Jacobian of the result starts from the element)."""
-        e = p.as_expr(*self.meaning)
+        e = canonical_expr(p, self.meaning)
         if len(_ELEMENTS) > _MAX_ELEMENTS:
             _ELEMENTS.clear()
         _ELEMENTS[e] = (self, p)
@@ -142,6 +142,71 @@ class _Ring:
                 d += p.diff(a) * da
             total += d * vi
         return total
+
+
+_SORT_KEY = functools.cmp_to_key(sp.Basic.compare)
+
+
+def canonical_expr(p: Any, meaning: Sequence[sp.Expr]) -> sp.Expr:
+    """The ring element ``p`` as the SymPy expression ``p.as_expr(*meaning)``, built
+    without SymPy's flattening.
+
+    ``Add(*terms)`` and ``Mul(*factors)`` canonicalize their arguments: they collect
+    like terms, combine powers and ask assumptions of every factor, which on long sums
+    costs most of an analysis. A collected polynomial has nothing to collect or
+    combine, so its canonical form is its terms in SymPy's argument order
+    (``Basic.compare``, the number first), and that is what is built here
+    (``tests/geometry/test_polynomial.py`` checks the equality with ``as_expr``).
+
+    Parameters
+    ----------
+    p
+        An element of a polynomial ring with rational or float coefficients.
+    meaning
+        The expression each generator stands for (symbols or function atoms).
+
+    Returns
+    -------
+    sympy.Expr
+    """
+    # the direct build is exact for generators that are symbols or functions other than
+    # exp (exp(x)**2 evaluates to exp(2*x), sqrt(x)**2 to x: those are flattened)
+    plain = [m.is_Symbol or (isinstance(m, sp.Function) and not isinstance(m, sp.exp))
+             for m in meaning]  # fmt: skip
+    domain = p.ring.domain
+    powers: dict[tuple[int, int], sp.Expr] = {}
+    terms = []
+    numbers = []
+    flatten = False
+    for monom, coeff in p.terms():
+        c = domain.to_sympy(coeff)
+        used = [i for i, m in enumerate(monom) if m]
+        if not used:
+            numbers.append(c)
+            continue
+        factors = []
+        for i in used:
+            f = powers.get((i, monom[i]))
+            if f is None:
+                f = powers[(i, monom[i])] = sp.Pow(meaning[i], monom[i])
+            factors.append(f)
+        if not all(plain[i] for i in used):
+            flatten = True
+            terms.append(sp.Mul(c, *factors))
+            continue
+        factors.sort(key=_SORT_KEY)
+        if c is sp.S.One:
+            terms.append(factors[0] if len(factors) == 1 else sp.Mul._from_args(factors))
+        else:
+            terms.append(sp.Mul._from_args([c, *factors]))
+    if flatten or len(numbers) > 1:
+        return sp.Add(*numbers, *terms)
+    if not terms:
+        return numbers[0] if numbers else sp.Integer(0)
+    if len(terms) == 1 and not numbers:
+        return terms[0]
+    terms.sort(key=_SORT_KEY)
+    return sp.Add._from_args(numbers + terms)
 
 
 _RINGS: dict[tuple[Any, ...], _Ring | None] = {}
@@ -283,5 +348,5 @@ def rename(e: sp.Expr, names: Mapping[sp.Symbol, sp.Symbol]) -> sp.Expr:
         ring = known[0]
         if all(old in ring.gen and not any(old in a.free_symbols for a in ring.to_dummy)
                for old in names):  # fmt: skip
-            return known[1].as_expr(*[names.get(m, m) for m in ring.meaning])
+            return canonical_expr(known[1], [names.get(m, m) for m in ring.meaning])
     return e.subs(names)
