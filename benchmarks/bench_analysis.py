@@ -1,13 +1,15 @@
-"""Cost of the symbolic analysis against the length of a strict-feedback chain.
+"""Cost of the symbolic analysis against the number of states.
 
 ``x1' = x2 + p sin(x1), x_i' = x_(i+1), x_n' = u, y = x1``: every Lie derivative of
 h = x1 is a longer sum, so a tree-differentiating analysis swells exponentially.
-For each n this times ``adaptrack.analyze`` with large expressions differentiated
-in a polynomial ring (the default) and, up to ``--baseline-max`` states, with the
-ring path switched off (the tree derivatives of the earlier releases), in the same
-process. Also the 2-link flexible-joint arm (8 states, rational in cos(q12)).
+For each n this times ``adaptrack.analyze`` (large expressions differentiated in a
+polynomial ring, the default) and its JSON view (``to_dict``, which prints every
+expression), per stage, and, up to ``--baseline-max`` states, the same analysis
+with the ring path switched off (the tree derivatives of the earlier releases) in
+the same process. Also the flexible-joint arms: one link (Example 6.3.1, 4 states)
+and two links (``flexible_arm_2link``, 8 states, rational in cos(q12)).
 
-    python benchmarks/bench_analysis.py [--n 4 6 8 10 12] [--baseline-max 8] [--json]
+    python benchmarks/bench_analysis.py [--n 4 6 8 10 12 16 20] [--baseline-max 8] [--json]
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ import json
 import time
 
 import adaptrack
-from adaptrack.geometry import _numeric, _polynomial
+from adaptrack.geometry import _lie, _numeric, _polynomial
 from adaptrack.model import load_model, parse_model
+
+ARMS = {"flexible_arm_1link": "ex6_3_1", "flexible_arm_2link": "flexible_arm_2link"}
 
 
 def chain(n: int):
@@ -31,41 +35,67 @@ def chain(n: int):
     return parse_model(text, filename=f"chain{n}.toml")
 
 
-def seconds(plant, *, ring: bool) -> float:
-    saved = _polynomial.LARGE_OPS
-    _polynomial._jacobian.cache_clear()  # no result carried over from another run
+def _forget() -> None:
+    """No result carried over from another run."""
+    _polynomial._jacobian.cache_clear()
+    _polynomial._ELEMENTS.clear()
+    _polynomial._RINGS.clear()
+    _lie._field_jacobian.cache_clear()
     _numeric._compiled.cache_clear()
+
+
+def timed(plant, *, ring: bool) -> dict:
+    """Seconds of ``analyze`` (with its stages) and of ``to_dict``."""
+    saved = _polynomial.LARGE_OPS
+    _forget()
     _polynomial.LARGE_OPS = saved if ring else 10**12
     try:
         t = time.perf_counter()
-        adaptrack.analyze(plant)
-        return time.perf_counter() - t
+        a = adaptrack.analyze(plant)
+        analyze_s = time.perf_counter() - t
+        t = time.perf_counter()
+        a.to_dict()
+        json_s = time.perf_counter() - t
     finally:
         _polynomial.LARGE_OPS = saved
+    stages = {k: round(v, 3) for k, v in a.seconds.items() if k != "total"}
+    return {"analyze_s": round(analyze_s, 3), "json_s": round(json_s, 3), "stages": stages}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, nargs="+", default=[4, 6, 8, 10, 12])
+    ap.add_argument("--n", type=int, nargs="+", default=[4, 6, 8, 10, 12, 16, 20])
     ap.add_argument("--baseline-max", type=int, default=8)
+    ap.add_argument("--no-arms", action="store_true", help="only the chain")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    plants = [(f"chain{n}", n, lambda n=n: chain(n)) for n in args.n]
+    if not args.no_arms:
+        plants += [(k, None, lambda v=v: load_model(v)) for k, v in ARMS.items()]
     rows = []
-    for n in args.n:
-        row = {"plant": f"chain{n}", "states": n, "ring_s": round(seconds(chain(n), ring=True), 2)}
-        if n <= args.baseline_max:
-            row["tree_s"] = round(seconds(chain(n), ring=False), 2)
-            row["speedup"] = round(row["tree_s"] / row["ring_s"], 2)
+    for name, n, make in plants:
+        plant = make()
+        row = {"plant": name, "states": len(plant.states), **timed(plant, ring=True)}
+        if n is None or n <= args.baseline_max:
+            row["tree"] = timed(make(), ring=False)
+            row["speedup"] = round(row["tree"]["analyze_s"] / row["analyze_s"], 2)
         rows.append(row)
-    arm = load_model("flexible_arm_2link")
-    rows.append({"plant": "flexible_arm_2link", "states": 8,
-                 "ring_s": round(seconds(arm, ring=True), 2)})  # fmt: skip
+        if not args.json:
+            _print(row)
     if args.json:
         print(json.dumps(rows, indent=2))
-        return
-    for r in rows:
-        extra = f"  tree {r['tree_s']:7.2f} s  speedup {r['speedup']:.1f}x" if "tree_s" in r else ""
-        print(f"{r['plant']:>20} n={r['states']:>2}  analyze {r['ring_s']:7.2f} s{extra}")
+
+
+def _print(r: dict) -> None:
+    stages = " ".join(f"{k[:6]}={v:.2f}" for k, v in r["stages"].items())
+    extra = ""
+    if "tree" in r:
+        extra = f"  | tree {r['tree']['analyze_s']:7.2f} s  speedup {r['speedup']:.1f}x"
+    print(
+        f"{r['plant']:>20} n={r['states']:>2}  analyze {r['analyze_s']:7.2f} s"
+        f"  json {r['json_s']:6.2f} s  [{stages}]{extra}",
+        flush=True,
+    )
 
 
 if __name__ == "__main__":
