@@ -268,9 +268,13 @@ def _gradient(e: sp.Expr, x: Sequence[sp.Symbol]) -> list[sp.Expr] | None:
     known = _ELEMENTS.get(e)
     # the ring e was built in, when it has the same coordinates and exact coefficients
     # (a fresh ring for e alone would have them too: the same derivatives result)
-    if known is not None and known[0].x == tuple(x) and known[0].ring.domain == sp.QQ:
+    if known is not None and known[0].ring.domain == sp.QQ:
         own, p = known
-        return [own.expr(own.dual_product(p, own.unit[i])) for i in range(len(x))]
+        if own.x == tuple(x):
+            return [own.expr(own.dual_product(p, own.unit[i])) for i in range(len(x))]
+        if all(v in own.gen and not any(v in a.free_symbols for a in own.to_dummy) for v in x):
+            # parameters: generators that no atom contains, so d/dv is the ring's own
+            return [own.expr(p.diff(own.gen[v])) for v in x]
     if _has_denominator(e, x):
         return None
     try:

@@ -136,11 +136,15 @@ def linearizing_transformation(
     # d yhat/dx is d z1/dx with p renamed: the Jacobian of z1 (the normal form's map)
     # is computed once, and renaming is cheaper than differentiating again
     dx = jacobian(z1, x).applyfunc(lambda e: rename(e, to_hat)) if to_hat else jacobian(z1, x)
-    dp = jacobian(list(yhat), estimates) if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
+    dp = (
+        jacobian(z1, parameters).applyfunc(lambda e: rename(e, to_hat))
+        if estimates
+        else sp.ImmutableMatrix.zeros(len(yhat), 0)
+    )
     W = sp.ImmutableMatrix(psi)
     for j, uj in enumerate(inputs):
         W = W + sp.ImmutableMatrix(psi0[j]) * uj
-    Y_x = (dx * W).as_immutable() if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
+    Y_x = _times(dx, W) if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
     return LinearizingTransformation(
         parameters=tuple(parameters),
         estimates=tuple(estimates),
@@ -151,4 +155,19 @@ def linearizing_transformation(
         beta_hat=beta,
         Y_x=Y_x,
         Y_p=(-dp).as_immutable(),
+    )
+
+
+def _times(A: sp.MatrixBase, B: sp.MatrixBase) -> sp.ImmutableMatrix:
+    """``A B`` for finite entries: SymPy's product, less its test ``0 * A[i, k] == 0``
+    against infinities, which asks assumptions of every term of a long sum (seconds on
+    the long chains' Jacobians)."""
+    return sp.ImmutableMatrix(
+        A.rows,
+        B.cols,
+        [
+            sp.Add(*[A[i, k] * B[k, j] for k in range(A.cols) if A[i, k] != 0 and B[k, j] != 0])
+            for i in range(A.rows)
+            for j in range(B.cols)
+        ],
     )
