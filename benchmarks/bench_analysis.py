@@ -36,7 +36,11 @@ def chain(n: int):
 
 
 def _forget() -> None:
-    """No result carried over from another run."""
+    """No result carried over from another run (SymPy's own cache included: it keeps
+    derivatives, so a second analysis of the same plant would be faster)."""
+    from sympy.core.cache import clear_cache
+
+    clear_cache()
     _polynomial._jacobian.cache_clear()
     _polynomial._ELEMENTS.clear()
     _polynomial._RINGS.clear()
