@@ -24,14 +24,14 @@ collected forms would multiply out the common denominator.
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import sympy as sp
 from sympy.polys.polyerrors import CoercionFailed, PolynomialError
 from sympy.polys.rings import PolyRing
 
-__all__ = ["LARGE_OPS", "is_large", "jacobian", "polynomial_dual_product"]
+__all__ = ["LARGE_OPS", "is_large", "jacobian", "polynomial_dual_product", "rename"]
 
 #: ``dual_product`` switches to the ring for expressions with more operations than
 #: this (the Lie derivatives of every bundled plant except the 2-link flexible arm
@@ -84,7 +84,6 @@ class _Ring:
                 raise PolynomialError("the atoms' derivatives do not close")
         ordered = sorted(atoms, key=sp.default_sort_key)
         self.to_dummy = {a: sp.Dummy(f"a{k}") for k, a in enumerate(ordered)}
-        self.from_dummy = {d: a for a, d in self.to_dummy.items()}
         free: set[sp.Symbol] = set()
         for e in [*exprs, *derivatives.values()]:
             free |= {s for s in e.free_symbols if isinstance(s, sp.Symbol)}
@@ -93,7 +92,14 @@ class _Ring:
         floats = any(e.has(sp.Float) for e in [*exprs, *derivatives.values()])
         self.ring: PolyRing = PolyRing(gens, sp.RR if floats else sp.QQ)
         self.gen = dict(zip(gens, self.ring.gens, strict=True))
+        # what each generator stands for: expressions are built on the atoms directly
+        # (no pass over the result to put the atoms back in place of the dummies)
+        self.meaning = [*self.x, *others, *ordered]
         self.f = [self.element(fi) for fi in f]
+        n = len(self.x)
+        self.unit = [
+            [self.ring.one if j == i else self.ring.zero for j in range(n)] for i in range(n)
+        ]
         self.atom_derivatives = [
             [
                 (self.gen[self.to_dummy[a]], self.element(d))
@@ -110,10 +116,19 @@ class _Ring:
 
     def element(self, e: sp.Expr) -> Any:
         """``e`` as a ring element (PolynomialError when it is not polynomial)."""
+        known = _ELEMENTS.get(e)
+        if known is not None and known[0] is self:
+            return known[1]
         return self.ring.from_expr(sp.sympify(e).xreplace(self.to_dummy))
 
     def expr(self, p: Any) -> sp.Expr:
-        return p.as_expr().xreplace(self.from_dummy)
+        """``p`` as a SymPy expression, remembered with its element (the next
+        derivative or a Jacobian of the result starts from the element)."""
+        e = canonical_expr(p, self.meaning)
+        if len(_ELEMENTS) > _MAX_ELEMENTS:
+            _ELEMENTS.clear()
+        _ELEMENTS[e] = (self, p)
+        return e
 
     def dual_product(self, p: Any, v: Sequence[Any] | None = None) -> Any:
         """``<dp, v>`` in the ring (``v`` defaults to the field f)."""
@@ -129,7 +144,77 @@ class _Ring:
         return total
 
 
+_SORT_KEY = functools.cmp_to_key(sp.Basic.compare)
+
+
+def canonical_expr(p: Any, meaning: Sequence[sp.Expr]) -> sp.Expr:
+    """The ring element ``p`` as the SymPy expression ``p.as_expr(*meaning)``, built
+    without SymPy's flattening.
+
+    ``Add(*terms)`` and ``Mul(*factors)`` canonicalize their arguments: they collect
+    like terms, combine powers and ask assumptions of every factor, which on long sums
+    costs most of an analysis. A collected polynomial has nothing to collect or
+    combine, so its canonical form is its terms in SymPy's argument order
+    (``Basic.compare``, the number first), and that is what is built here
+    (``tests/geometry/test_polynomial.py`` checks the equality with ``as_expr``).
+
+    Parameters
+    ----------
+    p
+        An element of a polynomial ring with rational or float coefficients.
+    meaning
+        The expression each generator stands for (symbols or function atoms).
+
+    Returns
+    -------
+    sympy.Expr
+    """
+    # the direct build is exact for generators that are symbols or functions other than
+    # exp (exp(x)**2 evaluates to exp(2*x), sqrt(x)**2 to x: those are flattened)
+    plain = [m.is_Symbol or (isinstance(m, sp.Function) and not isinstance(m, sp.exp))
+             for m in meaning]  # fmt: skip
+    domain = p.ring.domain
+    powers: dict[tuple[int, int], sp.Expr] = {}
+    terms = []
+    numbers = []
+    flatten = False
+    for monom, coeff in p.terms():
+        c = domain.to_sympy(coeff)
+        used = [i for i, m in enumerate(monom) if m]
+        if not used:
+            numbers.append(c)
+            continue
+        factors = []
+        for i in used:
+            f = powers.get((i, monom[i]))
+            if f is None:
+                f = powers[(i, monom[i])] = sp.Pow(meaning[i], monom[i])
+            factors.append(f)
+        if not all(plain[i] for i in used):
+            flatten = True
+            terms.append(sp.Mul(c, *factors))
+            continue
+        factors.sort(key=_SORT_KEY)
+        if c is sp.S.One:
+            terms.append(factors[0] if len(factors) == 1 else sp.Mul._from_args(factors))
+        else:
+            terms.append(sp.Mul._from_args([c, *factors]))
+    if flatten or len(numbers) > 1:
+        return sp.Add(*numbers, *terms)
+    if not terms:
+        return numbers[0] if numbers else sp.Integer(0)
+    if len(terms) == 1 and not numbers:
+        return terms[0]
+    terms.sort(key=_SORT_KEY)
+    return sp.Add._from_args(numbers + terms)
+
+
 _RINGS: dict[tuple[Any, ...], _Ring | None] = {}
+#: Expressions this module built, with their ring and element: Lie derivatives are
+#: differentiated again (the next order, their Jacobian), and converting a long sum
+#: back into the ring costs more than differentiating it.
+_ELEMENTS: dict[sp.Expr, tuple[_Ring, Any]] = {}
+_MAX_ELEMENTS = 4096
 
 
 def polynomial_dual_product(
@@ -161,6 +246,9 @@ def polynomial_dual_product(
     h = sp.sympify(h)
     f = [sp.sympify(fi) for fi in f]
     key = (tuple(f), tuple(x))
+    known = _ELEMENTS.get(h)
+    if known is not None and known[0] is _RINGS.get(key):
+        return known[0].expr(known[0].dual_product(known[1]))
     if _has_denominator(h, x) or any(_has_denominator(fi, x) for fi in f):
         return None
     try:
@@ -177,6 +265,16 @@ def polynomial_dual_product(
 
 def _gradient(e: sp.Expr, x: Sequence[sp.Symbol]) -> list[sp.Expr] | None:
     key = ("gradient", tuple(x))
+    known = _ELEMENTS.get(e)
+    # the ring e was built in, when it has the same coordinates and exact coefficients
+    # (a fresh ring for e alone would have them too: the same derivatives result)
+    if known is not None and known[0].ring.domain == sp.QQ:
+        own, p = known
+        if own.x == tuple(x):
+            return [own.expr(own.dual_product(p, own.unit[i])) for i in range(len(x))]
+        if all(v in own.gen and not any(v in a.free_symbols for a in own.to_dummy) for v in x):
+            # parameters: generators that no atom contains, so d/dv is the ring's own
+            return [own.expr(p.diff(own.gen[v])) for v in x]
     if _has_denominator(e, x):
         return None
     try:
@@ -185,11 +283,7 @@ def _gradient(e: sp.Expr, x: Sequence[sp.Symbol]) -> list[sp.Expr] | None:
             ring = _Ring([sp.Integer(0)] * len(x), x, e)
             _RINGS[key] = ring
         p = ring.element(e)
-        out = []
-        for i in range(len(x)):
-            unit = [ring.ring.one if j == i else ring.ring.zero for j in range(len(x))]
-            out.append(ring.expr(ring.dual_product(p, unit)))
-        return out
+        return [ring.expr(ring.dual_product(p, ring.unit[i])) for i in range(len(x))]
     except (PolynomialError, CoercionFailed, ValueError, TypeError):
         return None
 
@@ -225,3 +319,38 @@ def _jacobian(rows: tuple[sp.Expr, ...], x: tuple[sp.Symbol, ...]) -> sp.Immutab
         grad = _gradient(e, x) if is_large(e) else None
         out.append(grad if grad is not None else [sp.diff(e, xi) for xi in x])
     return sp.ImmutableMatrix(out) if out else sp.ImmutableMatrix.zeros(0, len(x))
+
+
+def rename(e: sp.Expr, names: Mapping[sp.Symbol, sp.Symbol]) -> sp.Expr:
+    """``e`` with symbols replaced by other symbols (``p -> p_hat``).
+
+    An expression built in a ring is rebuilt from its element with the new names
+    (no pass over a long sum); others are substituted. Both give SymPy's canonical
+    form of the renamed expression.
+
+    Parameters
+    ----------
+    e
+        An expression.
+    names
+        Old symbol to new symbol.
+
+    Returns
+    -------
+    sympy.Expr
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, p, q = sp.symbols("x1 p q")
+    >>> rename(p * sp.sin(x1), {p: q})
+    q*sin(x1)
+    """
+    e = sp.sympify(e)
+    known = _ELEMENTS.get(e)
+    if known is not None:
+        ring = known[0]
+        if all(old in ring.gen and not any(old in a.free_symbols for a in ring.to_dummy)
+               for old in names):  # fmt: skip
+            return canonical_expr(known[1], [names.get(m, m) for m in ring.meaning])
+    return e.subs(names)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ._polynomial import jacobian
+from ._polynomial import jacobian, rename
 
 __all__ = ["LinearizingTransformation", "estimate_symbols", "linearizing_transformation"]
 
@@ -127,23 +127,24 @@ def linearizing_transformation(
     ([x1, p_hat*x1 + x2], [0, -x1])
     """
     to_hat = dict(zip(parameters, estimates, strict=True))
-    yhat = sp.ImmutableMatrix(
-        [
-            sp.sympify(e).subs(to_hat)
-            for chain, r in zip(lie, degrees, strict=True)
-            for e in chain[:r]
-        ]
-    )
+    z1 = [e for chain, r in zip(lie, degrees, strict=True) for e in chain[:r]]
+    yhat = sp.ImmutableMatrix([rename(e, to_hat) for e in z1])
     alpha = sp.ImmutableMatrix(
-        [sp.sympify(chain[r]).subs(to_hat) for chain, r in zip(lie, degrees, strict=True)]
+        [rename(chain[r], to_hat) for chain, r in zip(lie, degrees, strict=True)]
     )
     beta = sp.ImmutableMatrix(S).subs(to_hat)
-    dx = jacobian(list(yhat), x)
-    dp = jacobian(list(yhat), estimates) if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
+    # d yhat/dx is d z1/dx with p renamed: the Jacobian of z1 (the normal form's map)
+    # is computed once, and renaming is cheaper than differentiating again
+    dx = jacobian(z1, x).applyfunc(lambda e: rename(e, to_hat)) if to_hat else jacobian(z1, x)
+    dp = (
+        jacobian(z1, parameters).applyfunc(lambda e: rename(e, to_hat))
+        if estimates
+        else sp.ImmutableMatrix.zeros(len(yhat), 0)
+    )
     W = sp.ImmutableMatrix(psi)
     for j, uj in enumerate(inputs):
         W = W + sp.ImmutableMatrix(psi0[j]) * uj
-    Y_x = (dx * W).as_immutable() if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
+    Y_x = _times(dx, W) if estimates else sp.ImmutableMatrix.zeros(len(yhat), 0)
     return LinearizingTransformation(
         parameters=tuple(parameters),
         estimates=tuple(estimates),
@@ -154,4 +155,19 @@ def linearizing_transformation(
         beta_hat=beta,
         Y_x=Y_x,
         Y_p=(-dp).as_immutable(),
+    )
+
+
+def _times(A: sp.MatrixBase, B: sp.MatrixBase) -> sp.ImmutableMatrix:
+    """``A B`` for finite entries: SymPy's product, less its test ``0 * A[i, k] == 0``
+    against infinities, which asks assumptions of every term of a long sum (seconds on
+    the long chains' Jacobians)."""
+    return sp.ImmutableMatrix(
+        A.rows,
+        B.cols,
+        [
+            sp.Add(*[A[i, k] * B[k, j] for k in range(A.cols) if A[i, k] != 0 and B[k, j] != 0])
+            for i in range(A.rows)
+            for j in range(B.cols)
+        ],
     )
