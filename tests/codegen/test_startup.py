@@ -173,6 +173,30 @@ def test_the_key_separates_inputs_and_refuses_what_does_not_pickle():
     assert _source_cache.lookup_key((lambda: 0,), NV) is None
 
 
+def test_the_key_does_not_depend_on_object_identity():
+    # a plain pickle writes an equal string once (memo) or twice depending on whether the
+    # two are one object, i.e. on the process's interning history: a process that had run
+    # other scenarios missed the entries of a fresh one
+    import pickle
+
+    import sympy as sp
+
+    one = "x" * 3
+    two = "".join(["xx", "x"])  # equal, another object
+    assert one == two and one is not two
+    assert pickle.dumps((one, one), protocol=4) != pickle.dumps((one, two), protocol=4)
+    assert _source_cache.lookup_key((one, one), NV) == _source_cache.lookup_key((one, two), NV)
+    x, y = sp.Symbol("x", real=True), sp.Symbol("y")
+    shared = sp.sin(x) * y
+    assert _source_cache.lookup_key(((shared, shared),), NV) == _source_cache.lookup_key(
+        ((sp.sin(x) * y, y * sp.sin(x)),), NV
+    )
+    assert _source_cache.lookup_key((sp.sin(x),), NV) != _source_cache.lookup_key(
+        (sp.sin(sp.Symbol("x")),),
+        NV,  # other assumptions: another key
+    )
+
+
 def test_parallel_writers_leave_whole_entries(tmp_path):
     lookup, name = _valid_entry(tmp_path)
     errors: list[BaseException] = []

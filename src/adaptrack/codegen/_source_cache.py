@@ -5,13 +5,19 @@ Generating a design module's text (lowering, ``sympy.cse``, the fused functions)
 the compiled code. The index skips it: an entry ``adaptrack_s_<lookup key>.json`` in
 the kernel cache folder names the module file generated from those inputs.
 
-The lookup key is the SHA-256 of the pickled inputs of the text (the kernel specs and
-the names and sizes of the header; pickling them takes ~1 ms where ``srepr`` takes
+The lookup key is the SHA-256 of a canonical pickle of the inputs of the text (the
+kernel specs and the names and sizes of the header; ~1 ms where ``srepr`` takes
 ~0.14 s) and of everything that could make the same inputs give another text: the
 versions of adaptrack, the generated code, numba, SymPy and Python, and a fingerprint
 of the source files of ``adaptrack.codegen`` (so an edited printer or template is a
-miss even without a version bump). Pickling is deterministic for equal inputs built
-the same way; inputs that pickle differently only miss, never hit another entry.
+miss even without a version bump). A plain pickle is not canonical: its memo writes
+an equal string once or twice depending on whether the two are the same object, which
+depends on what the process did before (string interning), so a process that had run
+other scenarios missed the entry another process wrote. The canonical pickle has no
+memo (``Pickler.fast``), and it writes every SymPy object as its Merkle digest
+(:func:`adaptrack.model._digest.expression_digest`), so shared subexpressions cost
+once and the bytes depend only on the values. Inputs that pickle differently only
+miss, never hit another entry.
 
 An entry is used only when it parses, carries the same versions and its module file
 exists with the text its name hashes to; anything else (a torn or corrupted entry, one
@@ -24,13 +30,17 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import io
 import json
 import pickle
 import platform
 from pathlib import Path
 from typing import Any
 
+import sympy as sp
+
 from .._version import __version__ as _adaptrack_version
+from ..model._digest import Memo, expression_digest
 from ._cache import CODEGEN_VERSION, PREFIX, module_key, write_atomic
 
 __all__ = ["SOURCE_PREFIX", "lookup_key", "read_entry", "write_entry"]
@@ -74,12 +84,33 @@ def lookup_key(inputs: tuple[Any, ...], numba_version: str) -> str | None:
     numba_version
         The numba version the module is generated for.
     """
+    buffer = io.BytesIO()
     try:
-        data = pickle.dumps(inputs, protocol=4)
-    except (pickle.PicklingError, TypeError, AttributeError, RecursionError):
+        _CanonicalPickler(buffer).dump(inputs)
+    except (pickle.PicklingError, TypeError, AttributeError, RecursionError, ValueError):
         return None
+    data = buffer.getvalue()
     versions = json.dumps(_versions(numba_version), sort_keys=True).encode()
     return hashlib.sha256(data + b"\x1f" + versions).hexdigest()[:32]
+
+
+def _sympy_digest(hexdigest: str) -> str:
+    """What a SymPy object stands for in the canonical pickle (never called: keys only)."""
+    return hexdigest
+
+
+class _CanonicalPickler(pickle.Pickler):
+    """A pickle whose bytes depend only on the values (see the module docstring)."""
+
+    def __init__(self, buffer: io.BytesIO) -> None:
+        super().__init__(buffer, protocol=4)
+        self.fast = True  # no memo: object identity never shows in the bytes
+        self._memo: Memo = {}
+
+    def reducer_override(self, obj: Any) -> Any:
+        if isinstance(obj, sp.Basic):
+            return _sympy_digest, (expression_digest(obj, self._memo).hex(),)
+        return NotImplemented
 
 
 def _entry_path(directory: Path, key: str) -> Path:
