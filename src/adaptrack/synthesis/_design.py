@@ -18,6 +18,7 @@ Symbols and layouts
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -332,15 +333,79 @@ class Design:
         return "\n".join(out) + "\n"
 
     def content_key(self) -> str:
-        """Stable text of every expression and layout (hashed by codegen for its cache)."""
-        parts = [self.method, self.plant.content_hash]
-        for group in (self.controller_states, self.reference_symbols, self.gain_symbols):
-            parts.append(repr([sp.srepr(s) for s in group]))
-        for mat in (self.control, self.controller_rhs, self.error):
-            parts.append(repr([sp.srepr(e) for e in mat]))
-        parts.append(sp.srepr(self.lyapunov) if self.lyapunov is not None else "None")
-        parts.append(sp.srepr(self.guard))
-        return "\x1f".join(parts)
+        """SHA-256 (hex) of every expression and layout the compiled closed loop depends on.
+
+        Hashed: the method, the plant (:attr:`Plant.content_hash`), the symbol tuples
+        ``c``, ``r``, ``d``, the reference orders, the estimate slice, the expressions
+        ``control``, ``controller_rhs``, ``error``, ``lyapunov`` and ``guard``, and the
+        structure of the adaptation law (W's symbols, metric, rate filter). Not hashed:
+        ``controller_init`` and ``gain_values``, which are run-time arguments of the
+        kernels (a batch over gains or initial states shares one key), and the records
+        for reports (``options``, ``description``, ``A1``, ``zero_dynamics``).
+
+        Each distinct subexpression is hashed once (a Merkle hash over SymPy's tree:
+        a node's digest is that of its class name and its arguments' digests, a leaf's
+        that of its ``srepr``), so the cost grows with the number of distinct nodes,
+        not with the size of the printed tree: the LDL^T solves of Algorithm I share
+        their factors many times over (``srepr`` of the 2-link flexible arm's mrac
+        Design took minutes). Only names, ``srepr`` text and argument order (fixed by
+        SymPy's canonical ordering) enter: the key is the same in every process.
+
+        Examples
+        --------
+        >>> from adaptrack import load_model
+        >>> from adaptrack.synthesis import mrac
+        >>> plant = load_model("ex3_8_1")
+        >>> a = mrac(plant, gains=[-100, -50], Gamma=0.1, P0=1.0)
+        >>> b = mrac(plant, gains=[-10, -5], Gamma=0.1, P0=2.0)  # other run-time values
+        >>> c = mrac(plant, gains=[-100, -50], Gamma=0.1, P0=1.0, variant="theorem_3_6_1")
+        >>> len(a.content_key()), a.content_key() == b.content_key()
+        (64, True)
+        >>> a.content_key() == c.content_key()  # another law
+        False
+        """
+        memo: dict[int, tuple[sp.Basic, bytes]] = {}
+        out = hashlib.sha256()
+
+        def put(tag: str, *items: Any) -> None:
+            out.update(f"\x1e{tag}:{len(items)}".encode())
+            for item in items:
+                out.update(_digest(sp.sympify(item), memo))
+
+        out.update(f"{self.method}\x1f{self.plant.content_hash}".encode())
+        put("c", *self.controller_states)
+        put("r", *self.reference_symbols)
+        put("d", *self.gain_symbols)
+        put("orders", *self.reference_orders)
+        put("estimates", *self.estimate_slice)
+        for name in ("control", "controller_rhs", "error"):
+            mat = getattr(self, name)
+            put(f"{name}{mat.shape}", *mat)
+        put("lyapunov", *(() if self.lyapunov is None else (self.lyapunov,)))
+        put("guard", self.guard)
+        a = self.adaptation
+        if a is not None:
+            put(f"adaptation {a.metric}{a.matrix.shape}", *a.matrix, *a.rate_filter)
+        return out.hexdigest()
+
+
+def _digest(expr: sp.Basic, memo: dict[int, tuple[sp.Basic, bytes]]) -> bytes:
+    """The Merkle digest of ``expr`` (see :meth:`Design.content_key`); memo by ``id``.
+
+    The memo holds each node beside its digest, so no id is reused within one key.
+    """
+    hit = memo.get(id(expr))
+    if hit is not None:
+        return hit[1]
+    if expr.args:
+        h = hashlib.sha256(type(expr).__name__.encode() + b"(")
+        for a in expr.args:
+            h.update(_digest(a, memo))
+    else:
+        h = hashlib.sha256(b"leaf " + sp.srepr(expr).encode())
+    value = h.digest()
+    memo[id(expr)] = (expr, value)
+    return value
 
 
 def _layout_problems(d: Design) -> list[str]:
