@@ -164,12 +164,12 @@ def test_spd_solve_of_an_8_by_8_matrix_solves_it():
     M = rng.normal(size=(n, n))
     Pn = M @ M.T + n * np.eye(n)
     bn = rng.normal(size=n)
-    from adaptrack.synthesis._adaptation import _replace_shared
+    from adaptrack.synthesis._dag import replace_shared
 
     values = {syms[i][j]: sp.Float(Pn[i, j]) for i in range(n) for j in range(i, n)}
     values.update({s: sp.Float(v) for s, v in zip(b, bn, strict=True)})
     memo: dict = {}
-    got = np.array([float(_replace_shared(e, values, memo)) for e in w])
+    got = np.array([float(replace_shared(e, values, memo)) for e in w])
     np.testing.assert_allclose(got, np.linalg.solve(Pn, bn), rtol=ROUNDING_RTOL, atol=ROUNDING_RTOL)
 
 

@@ -12,11 +12,14 @@ significant digits, which loses the last bits of a double).
 
 from __future__ import annotations
 
+import contextlib
 import re
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import sympy as sp
+import sympy.core.sorting as _sorting
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
@@ -144,6 +147,40 @@ class RenderedKernel:
         return lines, None
 
 
+_NODE_COUNT_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _shared_node_count() -> Iterator[None]:
+    """Let SymPy's ``ordered`` count each shared subexpression's nodes once.
+
+    ``cse(order="canonical")`` sorts the arguments of every sum and product it rebuilds
+    with ``sympy.core.sorting.ordered``, whose first key is the node count of the
+    printed tree (``_node_count``, a tree walk: exponential on the DAGs of an LDL^T
+    solve; 110 s of the 2-link flexible arm's controller_rhs kernel). For the length of
+    one ``cse`` call the walk is replaced by the same count memoized per node: the same
+    numbers, summed in the same order, hence the same ordering and the same generated
+    code. The lock keeps concurrent compilations from restoring each other's function.
+    """
+    with _NODE_COUNT_LOCK:
+        original = _sorting._node_count
+        memo: dict[int, tuple[sp.Basic, float]] = {}
+
+        def count(e: sp.Basic) -> float:
+            hit = memo.get(id(e))
+            if hit is not None:
+                return hit[1]
+            value = 0.5 if e.is_Float else 1 + sum(map(count, e.args))
+            memo[id(e)] = (e, value)  # holds e: its id stays unique during the call
+            return value
+
+        _sorting._node_count = count
+        try:
+            yield
+        finally:
+            _sorting._node_count = original
+
+
 def lower_kernel(spec: KernelSpec) -> RenderedKernel:
     """CSE and print one kernel (see :class:`RenderedKernel`).
 
@@ -161,13 +198,15 @@ def lower_kernel(spec: KernelSpec) -> RenderedKernel:
             comments[local] = (array, i, f"{array}[{i}]  # {s}")
     for s in spec.time:
         replace[s] = sp.Symbol("t", **s.assumptions0)
-    exprs = [sp.sympify(e).xreplace(replace) for e in spec.exprs]
-    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_s"), order="canonical")
-    used: set[sp.Symbol] = set()
-    for _, e in temps:
-        used |= e.free_symbols
-    for e in reduced:
-        used |= sp.sympify(e).free_symbols
+    # the expressions are DAGs (LDL^T solves): substitute once per shared node. Imported
+    # here: importing the synthesis package costs ~0.5 s, and a Design exists by now
+    from ..synthesis._dag import free_symbols_shared, replace_shared
+
+    memo: dict[int, tuple[sp.Basic, sp.Basic]] = {}
+    exprs = [replace_shared(sp.sympify(e), replace, memo) for e in spec.exprs]
+    with _shared_node_count():
+        temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_s"), order="canonical")
+    used = free_symbols_shared([*(e for _, e in temps), *reduced])
     printer = _NumbaPrinter()
 
     def show(e: sp.Expr) -> str:
@@ -210,8 +249,7 @@ def lower_kernel(spec: KernelSpec) -> RenderedKernel:
 
 
 def symbols_of(exprs: Sequence[sp.Expr]) -> set[sp.Symbol]:
-    """Free symbols of a sequence of expressions."""
-    out: set[sp.Symbol] = set()
-    for e in exprs:
-        out |= sp.sympify(e).free_symbols
-    return out
+    """Free symbols of a sequence of expressions (each shared subexpression visited once)."""
+    from ..synthesis._dag import free_symbols_shared  # see lower_kernel
+
+    return free_symbols_shared(exprs)  # type: ignore[return-value]

@@ -157,9 +157,18 @@ def kernel_specs(
             f"controller_init has {len(design.controller_init)} entries for {len(c)} states"
         )
     consts = _numeric_constants(design, plant)
+    # the design's expressions are DAGs (LDL^T solves): xreplace would walk their trees
+    # (minutes for the 2-link flexible arm); one memo per rule shares the work between
+    # kernels too
+    from ..synthesis._dag import replace_shared  # see _printer.lower_kernel
+
+    memo: dict[int, tuple[sp.Basic, sp.Basic]] = {}
+
+    def const(e: Any) -> sp.Expr:
+        return replace_shared(sp.sympify(e), consts, memo)
 
     def col(m: sp.MatrixBase, rows: int, what: str) -> tuple[sp.Expr, ...]:
-        exprs = tuple(sp.sympify(e).xreplace(consts) for e in m)
+        exprs = tuple(const(e) for e in m)
         if len(exprs) != rows:
             problems.append(f"{what} has {len(exprs)} entries, expected {rows}")
         return exprs
@@ -169,30 +178,28 @@ def kernel_specs(
     control = col(design.control, len(u), "design.control")
     c_rhs = col(design.controller_rhs, len(c), "design.controller_rhs")
     error = col(design.error, len(design.error), "design.error")
-    lyap = (
-        (sp.sympify(design.lyapunov).xreplace(consts),)
-        if design.lyapunov is not None
-        else (sp.Float(0.0),)
-    )
-    guard = (sp.sympify(design.guard).xreplace(consts),)
+    lyap = (const(design.lyapunov),) if design.lyapunov is not None else (sp.Float(0.0),)
+    guard = (const(design.guard),)
     # time-varying parameters and measurement noise: substitutions in t (TIME)
     drift_time: tuple[sp.Symbol, ...] = ()
     noise_time: tuple[sp.Symbol, ...] = ()
     if parameter_drift:
-        drift = {k: sp.sympify(v).xreplace(consts) for k, v in parameter_drift.items()}
+        drift = {k: const(v) for k, v in parameter_drift.items()}
         stray = sorted(str(k) for k in drift if k not in set(p))
         if stray:
             problems.append(f"parameter_drift names {stray}, not plant parameters")
         drift_time = _time_symbols(tuple(drift.values()), "parameter_drift", problems)
-        rhs = tuple(e.xreplace(drift) for e in rhs)
-        lyap = tuple(e.xreplace(drift) for e in lyap)
+        drift_memo: dict[int, tuple[sp.Basic, sp.Basic]] = {}
+        rhs = tuple(replace_shared(e, drift, drift_memo) for e in rhs)
+        lyap = tuple(replace_shared(e, drift, drift_memo) for e in lyap)
     if measurement_noise is not None:
         noise = col(sp.ImmutableMatrix(list(measurement_noise)), len(x), "measurement_noise")
         noise_time = _time_symbols(noise, "measurement_noise", problems)
         measured = {xi: xi + ni for xi, ni in zip(x, noise, strict=False) if ni != 0}
-        control = tuple(e.xreplace(measured) for e in control)
-        c_rhs = tuple(e.xreplace(measured) for e in c_rhs)
-        guard = tuple(e.xreplace(measured) for e in guard)
+        noise_memo: dict[int, tuple[sp.Basic, sp.Basic]] = {}
+        control = tuple(replace_shared(e, measured, noise_memo) for e in control)
+        c_rhs = tuple(replace_shared(e, measured, noise_memo) for e in c_rhs)
+        guard = tuple(replace_shared(e, measured, noise_memo) for e in guard)
     times = set(drift_time) | set(noise_time)
     _check_free(rhs, set(x) | set(u) | set(p) | times, "plant rhs", problems)
     _check_free(outputs, set(x), "plant outputs", problems)
@@ -212,7 +219,7 @@ def kernel_specs(
     if disturbance is not None:
         dist_exprs = col(disturbance, len(u), "disturbance")
         dist_time = _time_symbols(dist_exprs, "disturbance", problems)
-    stop_exprs = tuple(sp.sympify(e).xreplace(consts) for e in stops)
+    stop_exprs = tuple(const(e) for e in stops)
     stop_time = tuple(sorted((s for s in symbols_of(stop_exprs) if s.name == "t"), key=sp.srepr))
     _check_free(stop_exprs, set(x) | set(stop_time), "stop events", problems)
     if problems:

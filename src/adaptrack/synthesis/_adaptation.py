@@ -53,6 +53,7 @@ import numpy as np
 import sympy as sp
 
 from ..model import Plant
+from ._dag import replace_shared
 from ._design import Adaptation, Design
 from ._law import Linearization, Namer, TrackingLaw, parameter_energy
 from ._options import raise_problems, spd_matrix
@@ -154,33 +155,10 @@ def spd_solve(P: Matrix, b: Matrix) -> Matrix:
     n = P.shape[0]
     z = sp.symbols(f"_rhs0:{n}", real=True)
     w = sp.Matrix(P).LDLsolve(sp.Matrix(z))
-    rule: dict[sp.Basic, sp.Basic] = dict(zip(z, b, strict=True))
+    # a DAG: replace_shared, not xreplace (62 s for the 2-link flexible arm's 8 x 8)
     memo: dict[int, tuple[sp.Basic, sp.Basic]] = {}
-    return Matrix(n, 1, [_replace_shared(e, rule, memo) for e in w])
-
-
-def _replace_shared(expr: sp.Basic, rule: dict[sp.Basic, sp.Basic], memo: dict) -> sp.Basic:
-    """``expr.xreplace(rule)``, visiting each shared subexpression once.
-
-    The LDL^T solution is a DAG: ``w_i`` reuses the entries of L and D many times, so
-    a tree walk (``xreplace``) is exponential in n (62 s of the 2-link flexible arm's
-    8 x 8 solve, against well under a second here). ``memo`` maps ``id(node)`` to
-    ``(node, result)``; it keeps the node alive, so an id is never reused within a call.
-    The result equals ``xreplace``'s: the same nodes are rebuilt by ``func(*args)``.
-    """
-    hit = memo.get(id(expr))
-    if hit is not None:
-        return hit[1]
-    if expr in rule:
-        out = rule[expr]
-    elif expr.args:
-        args = tuple(_replace_shared(a, rule, memo) for a in expr.args)
-        changed = any(a is not b for a, b in zip(args, expr.args, strict=True))
-        out = expr.func(*args) if changed else expr
-    else:
-        out = expr
-    memo[id(expr)] = (expr, out)
-    return out
+    rule = dict(zip(z, b, strict=True))
+    return Matrix(n, 1, [replace_shared(e, rule, memo) for e in w])
 
 
 def theorem_3_4_1_Q1(a0: sp.Expr, Yx: Matrix, Yp: Matrix, Gi: Matrix) -> Matrix:
