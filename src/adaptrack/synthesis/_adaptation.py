@@ -53,6 +53,7 @@ import numpy as np
 import sympy as sp
 
 from ..model import Plant
+from ._dag import replace_shared
 from ._design import Adaptation, Design
 from ._law import Linearization, Namer, TrackingLaw, parameter_energy
 from ._options import raise_problems, spd_matrix
@@ -154,7 +155,10 @@ def spd_solve(P: Matrix, b: Matrix) -> Matrix:
     n = P.shape[0]
     z = sp.symbols(f"_rhs0:{n}", real=True)
     w = sp.Matrix(P).LDLsolve(sp.Matrix(z))
-    return Matrix(w.xreplace(dict(zip(z, b, strict=True))))
+    # a DAG: replace_shared, not xreplace (62 s for the 2-link flexible arm's 8 x 8)
+    memo: dict[int, tuple[sp.Basic, sp.Basic]] = {}
+    rule = dict(zip(z, b, strict=True))
+    return Matrix(n, 1, [replace_shared(e, rule, memo) for e in w])
 
 
 def theorem_3_4_1_Q1(a0: sp.Expr, Yx: Matrix, Yp: Matrix, Gi: Matrix) -> Matrix:
