@@ -95,6 +95,36 @@ def test_ctrl_c_stops_a_huge_run_and_raises_with_the_partial_run():
     assert run.status == Status.INTERRUPTED and 0.0 < run.t_stop < HUGE
 
 
+def _send(signum: int) -> None:
+    if signum == signal.SIGINT:
+        _thread.interrupt_main()  # what a Ctrl-C does, without a real signal
+    else:
+        os.kill(os.getpid(), signum)
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGUSR1"), reason="SIGUSR1 is POSIX")
+@pytest.mark.parametrize("signum", [signal.SIGINT, getattr(signal, "SIGUSR1", 0)])
+def test_a_signal_whose_handler_does_not_raise_leaves_the_run_as_it_was(signum):
+    # a single compiled run goes in the main thread: a signal stops it through the
+    # watcher; a handler that does not raise must then get the run it would have had
+    design, kw = _loop()
+    span = 5000.0  # ~10^6 steps: the signal comes while the loop runs
+    kw = {**kw, "t_final": span, "t_eval": np.array([0.0, 0.25, 0.5, 1.0, span])}
+    plain = simulate(design, x0=[1.0, 0.0], **kw)
+    seen: list[int] = []
+    previous = signal.signal(signum, lambda number, frame: seen.append(number))
+    timer = threading.Timer(0.05, _send, (signum,))
+    try:
+        timer.start()
+        run = simulate(design, x0=[1.0, 0.0], **kw)
+        timer.join()
+    finally:
+        timer.cancel()
+        signal.signal(signum, previous)
+    assert seen == [signum]
+    assert plain.status == Status.OK and run == plain
+
+
 def test_batch_stops_every_unfinished_run():
     design, kw = _loop()
     x0 = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.5]])

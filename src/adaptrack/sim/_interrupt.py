@@ -8,12 +8,25 @@ KeyboardInterrupt. The loop shares two slots of its ``aux`` array with the calle
 before each step it writes the time reached (``AUX_T_NOW``) and stops with
 ``Status.INTERRUPTED`` when ``AUX_CANCEL`` is non-zero, which the waiting thread
 sets on Ctrl-C or when the progress hook returns True. The hand-over costs ~30 us
-per call (one run of Ex 6.3.1: ~1 ms).
+per call on a quiet machine, ~0.3 ms of CPU on a loaded one (one run of Ex 6.3.1: ~2 ms).
+
+A compiled run in the main thread without a hook needs no hand-over: it runs in the
+main thread itself while a watcher thread waits on the signal wake-up socket
+(``signal.set_wakeup_fd``), to which Python's C-level handler writes each signal's
+number as it arrives (``_thread.interrupt_main`` too); the watcher sets the cancel
+slot. Python's own handlers run only when the loop has returned: the SIGINT handler is
+swapped for one that records the signal during the call, and the original is called
+afterwards, so its KeyboardInterrupt arrives where the partial run is kept. A signal
+whose handler does not raise (or a SIGINT handler that does not) has stopped the run
+for nothing: it is run again from its start through the worker, which gives the same
+numbers (the loop is deterministic).
 """
 
 from __future__ import annotations
 
 import os
+import signal
+import socket
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -48,6 +61,8 @@ ProgressHook = Callable[[float], Any]
 # thread, and would wait forever on work submitted to it
 _POOL: dict[int, ThreadPoolExecutor] = {}
 _POOL_LOCK = threading.Lock()
+# the watcher of the direct path, by process id (as the worker)
+_WATCHERS: dict[int, _Watcher] = {}
 
 
 class SimulationInterrupted(KeyboardInterrupt):
@@ -85,6 +100,69 @@ def _pool() -> ThreadPoolExecutor:
     return pool
 
 
+class _Watcher:
+    """A thread that sets the cancel slot of the run in progress when a signal arrives."""
+
+    def __init__(self) -> None:
+        self.receiver, self.sender = socket.socketpair()
+        self.sender.setblocking(False)  # set_wakeup_fd requires it
+        self.aux: np.ndarray | None = None
+        self.hit = False
+        threading.Thread(target=self._watch, name="adaptrack-signals", daemon=True).start()
+
+    def _watch(self) -> None:
+        while self.receiver.recv(64):
+            aux = self.aux
+            if aux is not None:
+                self.hit = True
+                aux[..., _AUX_CANCEL] = 1.0
+
+
+def _watcher() -> _Watcher:
+    pid = os.getpid()
+    watcher = _WATCHERS.get(pid)
+    if watcher is None:
+        with _POOL_LOCK:
+            watcher = _WATCHERS.get(pid)
+            if watcher is None:
+                _WATCHERS.clear()
+                watcher = _Watcher()
+                _WATCHERS[pid] = watcher
+    return watcher
+
+
+def _run_direct(call: Callable[[], Any], aux: np.ndarray) -> tuple[Any, bool] | None:
+    """``call()`` in this (main) thread, stopped through the watcher; None: use the worker."""
+    watcher = _watcher()
+    previous = signal.set_wakeup_fd(watcher.sender.fileno(), warn_on_full_buffer=False)
+    if previous != -1:  # in use (an event loop's): give it back and take the worker path
+        signal.set_wakeup_fd(previous, warn_on_full_buffer=False)
+        return None
+    handler = signal.getsignal(signal.SIGINT)
+    caught: list[Any] = []
+    if callable(handler):
+        signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    start = aux.copy()
+    watcher.hit = False
+    watcher.aux = aux
+    try:
+        result = call()
+    finally:
+        watcher.aux = None
+        signal.set_wakeup_fd(-1)
+        if callable(handler):
+            signal.signal(signal.SIGINT, handler)
+    if caught and callable(handler):
+        try:
+            handler(signal.SIGINT, caught[0])
+        except KeyboardInterrupt:
+            return result, True
+    if watcher.hit:
+        aux[...] = start
+        return None
+    return result, False
+
+
 def _fraction(aux: np.ndarray, t_final: float) -> float:
     """Share of [0, t_final] covered, averaged over the runs of a batch."""
     reached = np.clip(np.atleast_2d(aux)[:, _AUX_T_NOW] / t_final, 0.0, 1.0)
@@ -92,7 +170,12 @@ def _fraction(aux: np.ndarray, t_final: float) -> float:
 
 
 def run_interruptible(
-    call: Callable[[], Any], aux: np.ndarray, t_final: float, progress: ProgressHook | None
+    call: Callable[[], Any],
+    aux: np.ndarray,
+    t_final: float,
+    progress: ProgressHook | None,
+    *,
+    compiled: bool = False,
 ) -> tuple[Any, bool]:
     """``call()`` stoppable by Ctrl-C and ``progress``: (its result, whether Ctrl-C stopped it).
 
@@ -108,6 +191,10 @@ def run_interruptible(
     progress
         Called with the fraction done about every :data:`POLL_INTERVAL` seconds
         (never for a run that ends before); True stops the run.
+    compiled
+        True when ``call`` is compiled code that releases the GIL and reads the
+        cancel slot: without a hook it then runs in the main thread itself (no
+        hand-over to the worker), stopped on Ctrl-C through the signal watcher.
 
     Notes
     -----
@@ -117,6 +204,10 @@ def run_interruptible(
     """
     if progress is None and threading.current_thread() is not threading.main_thread():
         return call(), False
+    if compiled and progress is None:
+        done = _run_direct(call, aux)
+        if done is not None:
+            return done
     future: Future = _pool().submit(call)
     interrupted = False
     try:

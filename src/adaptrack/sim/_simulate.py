@@ -234,7 +234,9 @@ def simulate(
             with np.errstate(all="ignore"):
                 return integrate(*args, X_out, U_out, X_last, aux)
 
-        result, interrupted = run_interruptible(call, aux, setup.t_final, progress)
+        result, interrupted = run_interruptible(
+            call, aux, setup.t_final, progress, compiled=backend == "numba"
+        )
         status, t_stop, n_filled, nfev, nsteps = result
     run = RunOutput(
         label=label,
