@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from ..model import Plant
     from ..synthesis._design import Design
 
-__all__ = ["METHODS", "RunOutput", "labels_of", "trajectory"]
+__all__ = ["METHODS", "RunOutput", "call_settings", "labels_of", "trajectory"]
 
 #: the settings' description of each integration method (``SimOptions.method``)
 METHODS = {
@@ -74,8 +74,31 @@ def labels_of(design: Design, plant: Plant) -> dict[str, Any]:
     return cached("labels", (design, plant), build)
 
 
+def call_settings(setup: RunSetup, options: SimOptions) -> dict[str, Any]:
+    """The settings every run of one call shares (the options, the method, the span, ...).
+
+    Parameters
+    ----------
+    setup
+        The call's resolved arguments.
+    options
+        The call's options.
+    """
+    return {
+        **cached("options", (options,), options.as_dict),
+        "method": METHODS[options.explicit_method],
+        "t_final": setup.t_final,
+        "n_eval": int(setup.t_eval.size),
+    }
+
+
 def trajectory(
-    setup: RunSetup, design: Design, options: SimOptions, backend: str, run: RunOutput
+    setup: RunSetup,
+    design: Design,
+    options: SimOptions,
+    backend: str,
+    run: RunOutput,
+    shared: dict[str, Any] | None = None,
 ) -> Trajectory:
     """The Trajectory of one run (its signals evaluated here unless ``run.signals``).
 
@@ -91,6 +114,9 @@ def trajectory(
         ``"numba"`` or ``"numpy"`` (recorded in the settings).
     run
         The integrator's output for this run.
+    shared
+        :func:`call_settings` of the call, when it has several runs (built once for
+        all); None builds it here.
     """
     k = setup.kernels
     plant = setup.plant
@@ -119,16 +145,16 @@ def trajectory(
     positions = names["positions"]
     lo, hi = design.estimate_slice
     c = X[:, n:]  # views of the run's own output block: no copies of a large batch
+    # tolist(): the same Python floats as float() of each entry, in one call
+    start = X0.tolist()
+    true_parameters = p.tolist()
     settings = {
-        **cached("options", (options,), options.as_dict),
-        "method": METHODS[options.explicit_method],
-        "t_final": setup.t_final,
-        "n_eval": int(setup.t_eval.size),
-        "x0": tuple(float(v) for v in X0[:n]),
-        "c0": tuple(float(v) for v in X0[n:]),
-        "phat0": tuple(float(v) for v in X0[n + lo : n + hi]),
-        "p": {s: float(v) for s, v in zip(names["parameters"], p, strict=True)},
-        "gains": {s: float(v) for s, v in zip(names["gains"], d, strict=True)},
+        **(call_settings(setup, options) if shared is None else shared),
+        "x0": tuple(start[:n]),
+        "c0": tuple(start[n:]),
+        "phat0": tuple(start[n + lo : n + hi]),
+        "p": dict(zip(names["parameters"], true_parameters, strict=True)),
+        "gains": dict(zip(names["gains"], d.tolist(), strict=True)),
         "reference": setup.reference_text,
         "backend": backend,
         "kernel_key": k.key,
@@ -164,7 +190,7 @@ def trajectory(
         output_names=names["outputs"],
         controller_names=names["controller"],
         parameter_names=names["parameters"],
-        true_parameters=tuple(float(v) for v in p),
+        true_parameters=tuple(true_parameters),
         label=run.label,
         plant=plant.name,
         design=design.method,

@@ -103,6 +103,14 @@ def kernel_array(a: Any) -> np.ndarray:
     or non-contiguous array is another type: normalising every array handed to
     a kernel keeps the compiled (and cached) versions to one.
     """
+    if (
+        type(a) is np.ndarray
+        and a.dtype == np.float64
+        and a.flags.c_contiguous
+        and a.flags.aligned
+        and a.flags.writeable
+    ):
+        return a  # what numpy.require returns for it, without its ~5 us of checks
     return np.require(a, dtype=np.float64, requirements=["C", "A", "W"])
 
 

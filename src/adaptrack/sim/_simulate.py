@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._assemble import RunOutput, trajectory
+from ._assemble import RunOutput, call_settings, trajectory
 from ._final import RunSummary, run_final
 from ._fullorder import mu_of
 from ._interrupt import (
@@ -528,6 +528,7 @@ def simulate_batch(
             )
 
     _, interrupted = run_interruptible(call, auxs, setup.t_final, progress)
+    shared = call_settings(setup, options)
     runs = [
         trajectory(
             setup,
@@ -550,6 +551,7 @@ def simulate_batch(
                 nsteps=infos[i, 3],
                 signals=(Rs[i], Ys[i], Es[i], Vs[i], Gs[i]),
             ),
+            shared,
         )
         for i in range(N)
     ]
