@@ -56,8 +56,8 @@ _REFERENCE_PROBES = 257
 # reused while its entry lives); Designs, Plants, References and SimOptions are
 # immutable, a mutable SymPy matrix as the reference is not cached.
 _STATIC: OrderedDict[tuple[Any, ...], tuple[tuple[Any, ...], Any]] = OrderedDict()
-_STATIC_SIZE = 56  # seven entries per design (reference, stops, perturbations, kernels, check,
-# labels, options)
+_STATIC_SIZE = 64  # eight entries per design (reference, stops, perturbations, kernels, check,
+# labels, options, the whole setup of a default grid)
 
 
 def cached(tag: str, objects: tuple[Any, ...], build: Callable[[], Any]) -> Any:
@@ -323,8 +323,31 @@ def setup_run(
         Listing every problem found.
     """
     plant = design.plant if plant is None else plant
-    problems: list[str] = []
     tf = _span(t_final)
+    mutable = isinstance(reference, sp.MatrixBase) and not isinstance(reference, sp.ImmutableMatrix)
+    if t_eval is None and not mutable:
+        # everything then follows from these objects (immutable) and the span: ~40 us
+        # of checks and small arrays saved per call; the arrays are only read
+        return cached(  # type: ignore[no-any-return]
+            f"setup {tf!r}",
+            (design, plant, reference, options, backend, cache_dir),
+            lambda: _resolve(design, plant, reference, tf, None, options, backend, cache_dir),
+        )
+    return _resolve(design, plant, reference, tf, t_eval, options, backend, cache_dir)
+
+
+def _resolve(
+    design: Design,
+    plant: Plant,
+    reference: Any,
+    tf: float,
+    t_eval: Any,
+    options: SimOptions,
+    backend: str,
+    cache_dir: Any,
+) -> RunSetup:
+    """:func:`setup_run` for the resolved plant and span, without the cache of the whole."""
+    problems: list[str] = []
     if t_eval is None:
         grid = np.linspace(0.0, tf, N_EVAL)
     else:
