@@ -7,8 +7,9 @@ persistent worker thread and waits on it in short slices, where Python delivers
 KeyboardInterrupt. The loop shares two slots of its ``aux`` array with the caller:
 before each step it writes the time reached (``AUX_T_NOW``) and stops with
 ``Status.INTERRUPTED`` when ``AUX_CANCEL`` is non-zero, which the waiting thread
-sets on Ctrl-C or when the progress hook returns True. The hand-over costs ~30 us
-per call on a quiet machine, ~0.3 ms of CPU on a loaded one (one run of Ex 6.3.1: ~2 ms).
+sets on Ctrl-C or when the progress hook returns True. The hand-over costs ~30-40 us
+of CPU per call, and more wall time where the cores are busy (waking the worker; one
+run of Ex 6.3.1: ~2 ms).
 
 A compiled run in the main thread without a hook needs no hand-over: it runs in the
 main thread itself while a watcher thread waits on the signal wake-up socket
