@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._assemble import RunOutput, trajectory
+from ._assemble import RunOutput, call_settings, trajectory
 from ._final import RunSummary, run_final
 from ._fullorder import mu_of
 from ._interrupt import (
@@ -237,7 +237,9 @@ def simulate(
             with np.errstate(all="ignore"):
                 return integrate(*args, X_out, U_out, X_last, aux)
 
-        result, interrupted = run_interruptible(call, aux, setup.t_final, progress)
+        result, interrupted = run_interruptible(
+            call, aux, setup.t_final, progress, compiled=backend == "numba"
+        )
         status, t_stop, n_filled, nfev, nsteps = result
     run = RunOutput(
         label=label,
@@ -530,6 +532,7 @@ def simulate_batch(
             )
 
     _, interrupted = run_interruptible(call, auxs, setup.t_final, progress)
+    shared = call_settings(setup, options)
     runs = [
         trajectory(
             setup,
@@ -552,6 +555,7 @@ def simulate_batch(
                 nsteps=infos[i, 3],
                 signals=(Rs[i], Ys[i], Es[i], Vs[i], Gs[i]),
             ),
+            shared,
         )
         for i in range(N)
     ]
