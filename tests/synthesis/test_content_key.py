@@ -92,10 +92,10 @@ def test_every_hashed_field_moves_the_key(base):
 
 def test_integer_and_float_constants_differ():
     x = sp.Symbol("x", real=True)
-    from adaptrack.synthesis._design import _digest
+    from adaptrack.model._digest import expression_digest as digest
 
-    assert _digest(2 * x, {}) != _digest(sp.Float(2.0) * x, {})
-    assert _digest(x, {}) != _digest(sp.Symbol("x"), {})  # assumptions are part of a symbol
+    assert digest(2 * x, {}) != digest(sp.Float(2.0) * x, {})
+    assert digest(x, {}) != digest(sp.Symbol("x"), {})  # assumptions are part of a symbol
 
 
 def test_run_time_values_and_records_keep_the_key(base):

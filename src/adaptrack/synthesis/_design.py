@@ -27,6 +27,7 @@ import numpy as np
 import sympy as sp
 
 from ..model import Plant
+from ..model._digest import Memo, expression_digest
 from ._options import SynthesisError
 
 if TYPE_CHECKING:
@@ -345,11 +346,12 @@ class Design:
 
         Each distinct subexpression is hashed once (a Merkle hash over SymPy's tree:
         a node's digest is that of its class name and its arguments' digests, a leaf's
-        that of its ``srepr``), so the cost grows with the number of distinct nodes,
-        not with the size of the printed tree: the LDL^T solves of Algorithm I share
-        their factors many times over (``srepr`` of the 2-link flexible arm's mrac
-        Design took minutes). Only names, ``srepr`` text and argument order (fixed by
-        SymPy's canonical ordering) enter: the key is the same in every process.
+        that of its ``srepr``, as for the kernel cache's module index), so the cost
+        grows with the number of distinct nodes, not with the size of the printed
+        tree: the LDL^T solves of Algorithm I share their factors many times over
+        (``srepr`` of the 2-link flexible arm's mrac Design took minutes). Only names,
+        ``srepr`` text and argument order (fixed by SymPy's canonical ordering) enter:
+        the key is the same in every process.
 
         Examples
         --------
@@ -364,13 +366,13 @@ class Design:
         >>> a.content_key() == c.content_key()  # another law
         False
         """
-        memo: dict[int, tuple[sp.Basic, bytes]] = {}
+        memo: Memo = {}
         out = hashlib.sha256()
 
         def put(tag: str, *items: Any) -> None:
             out.update(f"\x1e{tag}:{len(items)}".encode())
             for item in items:
-                out.update(_digest(sp.sympify(item), memo))
+                out.update(expression_digest(sp.sympify(item), memo))
 
         out.update(f"{self.method}\x1f{self.plant.content_hash}".encode())
         put("c", *self.controller_states)
@@ -387,25 +389,6 @@ class Design:
         if a is not None:
             put(f"adaptation {a.metric}{a.matrix.shape}", *a.matrix, *a.rate_filter)
         return out.hexdigest()
-
-
-def _digest(expr: sp.Basic, memo: dict[int, tuple[sp.Basic, bytes]]) -> bytes:
-    """The Merkle digest of ``expr`` (see :meth:`Design.content_key`); memo by ``id``.
-
-    The memo holds each node beside its digest, so no id is reused within one key.
-    """
-    hit = memo.get(id(expr))
-    if hit is not None:
-        return hit[1]
-    if expr.args:
-        h = hashlib.sha256(type(expr).__name__.encode() + b"(")
-        for a in expr.args:
-            h.update(_digest(a, memo))
-    else:
-        h = hashlib.sha256(b"leaf " + sp.srepr(expr).encode())
-    value = h.digest()
-    memo[id(expr)] = (expr, value)
-    return value
 
 
 def _layout_problems(d: Design) -> list[str]:
