@@ -45,10 +45,11 @@ def replace_shared(
     --------
     >>> x, y = sp.symbols("x y")
     >>> a = x
-    >>> for _ in range(60):  # a printed tree of ~2^60 nodes
+    >>> for _ in range(60):  # a printed tree of ~2^60 nodes (b.free_symbols would walk it)
     ...     a = a**2 + a
     >>> b = replace_shared(a, {x: y})
-    >>> b.free_symbols, b.args[0].args[0] is b.args[1].args[0]  # still shared
+    >>> top = max((t for t in b.args if t.is_Pow), key=lambda t: len(t.base.args))
+    >>> free_symbols_shared([b]), all(any(u is v for v in b.args) for u in top.base.args)
     ({y}, True)
     >>> replace_shared(sp.sin(x) + x**2, {x: y + 1})
     (y + 1)**2 + sin(y + 1)
