@@ -265,6 +265,13 @@ def warmup(cache_dir: str | Path | None = None, *, everything: bool = False) -> 
         When the folder is not private to the user.
     CodegenError
         When numba is missing or the folder cannot be written.
+
+    Examples
+    --------
+    >>> from adaptrack.codegen import warmup
+    >>> files = warmup()  # the default kernel cache: what ``adaptrack warmup`` fills
+    >>> [(f.suffix, f.exists()) for f in files]
+    [('.py', True)]
     """
     try:
         import numba  # noqa: F401
