@@ -23,9 +23,11 @@
    right-hand-side evaluations and the time per evaluation.
 
 The arm: the UR5 of ``example-robot-data`` when that package is installed,
-otherwise the 6-joint test arm ``tests/robots/data/chain6.urdf``.
+otherwise the 6-joint test arm ``tests/robots/data/chain6.urdf`` (3-D axes, offsets
+and off-diagonal inertia tensors everywhere, fixed links merged, a continuous joint:
+Pinocchio stores its angle as (cos, sin)); ``--urdf PATH`` picks another.
 
-Run: ``python benchmarks/bench_robots.py [--repeats 5] [--calls 20000] [--json]``
+Run: ``python benchmarks/bench_robots.py [--repeats 5] [--calls 20000] [--urdf PATH] [--json]``
 (needs ``pip install pin``; ``example-robot-data`` optional). ``--json`` prints
 one JSON object with every number instead of the table.
 """
@@ -137,6 +139,14 @@ def per_call(fn, args, calls: int) -> float:
     return (time.perf_counter() - t) / calls
 
 
+def _pin_configuration(model, q: np.ndarray) -> np.ndarray:
+    """Pinocchio's configuration vector: a continuous joint's angle is stored as (cos, sin)."""
+    out: list[float] = []
+    for k, joint in enumerate(model.joints[1:]):
+        out += [np.cos(q[k]), np.sin(q[k])] if joint.nq == 2 else [q[k]]
+    return np.array(out)
+
+
 def evaluation(
     path: Path, calls: int, repeats: int
 ) -> list[tuple[str, float, float, float, float]]:
@@ -151,6 +161,7 @@ def evaluation(
     data = model.createData()
     rng = np.random.default_rng(0)
     q, qd, qdd = rng.standard_normal((3, robot.n))
+    q_pin = _pin_configuration(model, q)
     for name in ("tau", "M", "Y"):
         dyn.kernel(name)  # compile before timing
     dyn.tau(q, qd, qdd), dyn.mass_matrix(q), dyn.regressor(q, qd, qdd)
@@ -162,21 +173,21 @@ def evaluation(
             (dyn.tau, (q, qd, qdd)),
             (k_tau, (q, qd, qdd)),
             (slow.kernel("tau"), (q, qd, qdd)),
-            (pin.rnea, (model, data, q, qd, qdd)),
+            (pin.rnea, (model, data, q_pin, qd, qdd)),
         ),
         (
             "M / crba",
             (dyn.mass_matrix, (q,)),
             (k_m, (q,)),
             (slow.kernel("M"), (q,)),
-            (pin.crba, (model, data, q)),
+            (pin.crba, (model, data, q_pin)),
         ),
         (
             "Y / computeJointTorqueRegressor",
             (dyn.regressor, (q, qd, qdd)),
             (k_y, (q, qd, qdd)),
             (slow.kernel("Y"), (q, qd, qdd)),
-            (pin.computeJointTorqueRegressor, (model, data, q, qd, qdd)),
+            (pin.computeJointTorqueRegressor, (model, data, q_pin, qd, qdd)),
         ),
     ):
         # the four timed in turn within each repeat, so that a change of the machine's
@@ -196,8 +207,9 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--calls", type=int, default=20000)
     ap.add_argument("--json", action="store_true", help="print one JSON object instead")
+    ap.add_argument("--urdf", type=Path, help="the arm (default: the UR5 or chain6.urdf)")
     args = ap.parse_args()
-    path = arm()
+    path = args.urdf if args.urdf is not None else arm()
     with tempfile.TemporaryDirectory() as cache:
         times = build_times(path, cache)
         os.environ["ADAPTRACK_CACHE_DIR"] = cache  # section 2 loads the kernels of section 1
