@@ -27,7 +27,8 @@ otherwise the 6-joint test arm ``tests/robots/data/chain6.urdf`` (3-D axes, offs
 and off-diagonal inertia tensors everywhere, fixed links merged, a continuous joint:
 Pinocchio stores its angle as (cos, sin)); ``--urdf PATH`` picks another.
 
-Run: ``python benchmarks/bench_robots.py [--repeats 5] [--calls 20000] [--urdf PATH] [--json]``
+Run: ``python benchmarks/bench_robots.py [--repeats 5] [--calls 2000] [--kernel-repeats 200]
+[--urdf PATH] [--json]``
 (needs ``pip install pin``; ``example-robot-data`` optional). ``--json`` prints
 one JSON object with every number instead of the table.
 """
@@ -192,6 +193,8 @@ def evaluation(
     ):
         # the four timed in turn within each repeat, so that a change of the machine's
         # load between repeats affects them alike; the minimum of each over the repeats
+        # (many short blocks: with 5 blocks of 20000 calls the ratios moved by 1.5x
+        # between runs on a shared VM, whose speed changes within seconds)
         best = [float("inf")] * 4
         for _ in range(repeats):
             for k, (fn, fargs, count) in enumerate(
@@ -205,7 +208,10 @@ def evaluation(
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--calls", type=int, default=20000)
+    ap.add_argument("--calls", type=int, default=2000, help="calls per timed block")
+    ap.add_argument(
+        "--kernel-repeats", type=int, default=200, help="interleaved timed blocks per kernel"
+    )
     ap.add_argument("--json", action="store_true", help="print one JSON object instead")
     ap.add_argument("--urdf", type=Path, help="the arm (default: the UR5 or chain6.urdf)")
     args = ap.parse_args()
@@ -213,7 +219,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as cache:
         times = build_times(path, cache)
         os.environ["ADAPTRACK_CACHE_DIR"] = cache  # section 2 loads the kernels of section 1
-        rows = evaluation(path, args.calls, args.repeats)
+        rows = evaluation(path, args.calls, args.kernel_repeats)
         sl = slotine_li_run(path, cache, args.repeats)
     kernels = {
         label.split(" / ")[0]: {
@@ -229,6 +235,7 @@ def main() -> None:
     }
     if args.json:
         out = {"arm": path.name, "repeats": args.repeats, "calls": args.calls}
+        out["kernel_repeats"] = args.kernel_repeats
         out |= {"build": times, "kernels": kernels, "slotine_li_10s": sl}
         print(json.dumps(out, indent=2))
         return

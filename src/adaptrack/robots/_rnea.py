@@ -136,7 +136,9 @@ class Passes:
             self.chain.joints, self._transforms, qd, qdd, strict=True
         ):
             wp = b.vector(rot.T * w)
-            a_new = rot.T * (a + _cross(al, r) + _cross(w, _cross(w, r)))
+            # named before the rotation: rot.T * (sum) would print each sum three times
+            wr = b.vector(_cross(w, r))
+            a_new = rot.T * b.vector(a + _cross(al, r) + _cross(w, wr))
             if joint.kind == "revolute":
                 w_new = b.vector(wp + s * vi)
                 al_new = b.vector(rot.T * al + s * ai + _cross(wp, s * vi))
@@ -161,7 +163,8 @@ class Passes:
     def _to_parent(self, i: int, wrench: sp.Matrix) -> sp.Matrix:
         """Wrench columns (6 x k) of frame i carried to frame i-1 by joint i."""
         rot, r, _ = self._transforms[i]
-        f = rot * wrench[:3, :]
+        # f named before r x f: a numeric r would distribute over f's sums
+        f = (rot * wrench[:3, :]).applyfunc(self.b.let)
         n = rot * wrench[3:, :]
         cols = [
             sp.Matrix.vstack(f[:, k], n[:, k] + _cross(r, f[:, k])) for k in range(wrench.shape[1])
