@@ -58,12 +58,10 @@ POLL_INTERVAL = 0.1
 #: ``progress(fraction) -> bool | None``: called about every POLL_INTERVAL seconds
 ProgressHook = Callable[[float], Any]
 
-# the worker, by process id: a child forked after a run inherits the executor but not its
-# thread, and would wait forever on work submitted to it
-_POOL: dict[int, ThreadPoolExecutor] = {}
-_POOL_LOCK = threading.Lock()
-# the watcher of the direct path, by process id (as the worker)
-_WATCHERS: dict[int, _Watcher] = {}
+# the worker thread and the signal watcher, each one per process id: a child forked after
+# a run inherits them but not their threads, and would wait forever on them
+_PER_PROCESS: dict[str, tuple[int, Any]] = {}
+_PER_PROCESS_LOCK = threading.Lock()
 
 
 class SimulationInterrupted(KeyboardInterrupt):
@@ -88,17 +86,23 @@ def check_progress(progress: Any) -> None:
         )
 
 
-def _pool() -> ThreadPoolExecutor:
+def _per_process(name: str, make: Callable[[], Any]) -> Any:
+    """The object ``name`` of this process, made by ``make()`` on first use."""
     pid = os.getpid()
-    pool = _POOL.get(pid)
-    if pool is None:
-        with _POOL_LOCK:
-            pool = _POOL.get(pid)
-            if pool is None:
-                _POOL.clear()
-                pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="adaptrack-run")
-                _POOL[pid] = pool
-    return pool
+    hit = _PER_PROCESS.get(name)
+    if hit is None or hit[0] != pid:
+        with _PER_PROCESS_LOCK:
+            hit = _PER_PROCESS.get(name)
+            if hit is None or hit[0] != pid:
+                hit = (pid, make())
+                _PER_PROCESS[name] = hit
+    return hit[1]
+
+
+def _pool() -> ThreadPoolExecutor:
+    return _per_process(  # type: ignore[no-any-return]
+        "pool", lambda: ThreadPoolExecutor(max_workers=1, thread_name_prefix="adaptrack-run")
+    )
 
 
 class _Watcher:
@@ -120,16 +124,7 @@ class _Watcher:
 
 
 def _watcher() -> _Watcher:
-    pid = os.getpid()
-    watcher = _WATCHERS.get(pid)
-    if watcher is None:
-        with _POOL_LOCK:
-            watcher = _WATCHERS.get(pid)
-            if watcher is None:
-                _WATCHERS.clear()
-                watcher = _Watcher()
-                _WATCHERS[pid] = watcher
-    return watcher
+    return _per_process("watcher", _Watcher)  # type: ignore[no-any-return]
 
 
 def _run_direct(call: Callable[[], Any], aux: np.ndarray) -> tuple[Any, bool] | None:
