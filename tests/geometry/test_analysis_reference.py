@@ -26,8 +26,9 @@ import sympy as sp
 from _tolerances import EIG_ATOL
 from adaptrack import analyze, load_model
 from adaptrack.geometry import is_generically_zero
-from adaptrack.model import bundled_names, parse_model
+from adaptrack.model import bundled_names
 from adaptrack.model._expr import parse_expression
+from geometry._chain import chain
 
 _REFERENCE = Path(__file__).parent / "data" / "analysis_reference.json.gz"
 
@@ -35,17 +36,6 @@ _REFERENCE = Path(__file__).parent / "data" / "analysis_reference.json.gz"
 def _reference() -> dict:
     with gzip.open(_REFERENCE, "rt") as f:
         return json.load(f)
-
-
-def chain(n: int):
-    """The strict-feedback chain of ``benchmarks/bench_analysis.py``."""
-    states = ", ".join(f'"x{i}"' for i in range(1, n + 1))
-    rows = ['x1 = "x2 + p*sin(x1)"', *[f'x{i} = "x{i + 1}"' for i in range(2, n)], f'x{n} = "u"']
-    text = "\n".join(
-        [f'name = "chain{n}"', f"states = [{states}]", 'inputs = ["u"]', "[parameters]",
-         "p = { value = 1.0 }", "[dynamics]", *rows, "[outputs]", 'y = "x1"']
-    )  # fmt: skip
-    return parse_model(text, filename=f"chain{n}.toml")
 
 
 def _plant(name: str):

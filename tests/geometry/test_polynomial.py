@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 import adaptrack
 from adaptrack.geometry import dual_product, lie_derivatives
 from adaptrack.geometry._polynomial import is_large, jacobian, polynomial_dual_product
-from adaptrack.model import parse_model
+from geometry._chain import chain
 
 x1, x2, x3 = X = sp.symbols("x1 x2 x3", real=True)
 p = sp.Symbol("p", real=True)
@@ -49,19 +49,9 @@ def test_is_large_counts_nodes_up_to_its_limit():
     assert is_large(sp.Add(*[sp.Symbol(f"y{i}") * x1 for i in range(200)]))
 
 
-def _chain(n: int):
-    states = ", ".join(f'"x{i}"' for i in range(1, n + 1))
-    rows = ['x1 = "x2 + p*sin(x1)"', *[f'x{i} = "x{i + 1}"' for i in range(2, n)], f'x{n} = "u"']
-    text = "\n".join(
-        [f'name = "chain{n}"', f"states = [{states}]", 'inputs = ["u"]', "[parameters]",
-         "p = { value = 1.0 }", "[dynamics]", *rows, "[outputs]", 'y = "x1"']
-    )  # fmt: skip
-    return parse_model(text, filename=f"chain{n}.toml")
-
-
 def test_long_chain_lie_derivatives_equal_the_tree_ones():
     # n = 7: the tree of L_f^6 h is large enough for the ring path, small enough to check
-    plant = _chain(7)
+    plant = chain(7)
     x = plant.states
     f = plant.f
     fast = lie_derivatives(x[0], f, x, 6)
@@ -81,7 +71,7 @@ def _tree_dual_product7(h, f, x):
 def test_long_chain_analysis_answers():
     # strict-feedback chain of length 9: relative degree n, linearizable, no zero dynamics,
     # L_g L_f^(n-1) h = 1 (every link has unit gain)
-    plant = _chain(9)
+    plant = chain(9)
     a = adaptrack.analyze(plant)
     assert a.relative_degree.degrees == (9,)
     assert a.relative_degree.decoupling_matrix == sp.Matrix([[1]])
