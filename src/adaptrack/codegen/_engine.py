@@ -34,7 +34,9 @@ when it compiles. Each file's text below its :data:`MARKER` line is used.
   which executes the same text with identity decorators and ``prange = range``;
   the numba backend generates the same functions with the kernel bodies inlined,
   ``adaptrack.codegen._fused``);
-- ``signals.py``: the signals at a grid point; ``signatures.py``, ``header.py``.
+- ``signals.py``: the signals at a grid point over the separate kernels (the NumPy
+  backend; the numba backend inlines them as it does the composition);
+  ``signatures.py``, ``header.py``.
 
 Closed loop, ``X = [x, c]``::
 

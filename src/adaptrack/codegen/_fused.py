@@ -1,9 +1,10 @@
 """The closed-loop functions of a design module with the kernel bodies inlined.
 
-``_rhs_into``, ``_control_into``, ``_guard_at`` and ``_stops_at``: the same
-statements as the separate kernels composed by the NumPy backend's
-``_templates/compose.py`` (hence the same floating-point results, bit for bit),
-but over scalars, so that the step loop creates no array views.
+``_rhs_into``, ``_control_into``, ``_guard_at``, ``_stops_at`` and
+``_signals_into``: the same statements as the separate kernels composed by the NumPy
+backend's ``_templates/compose.py`` and ``_templates/signals.py`` (hence the same
+floating-point results, bit for bit), but over scalars, so that the step loop creates
+no array views.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ __all__ = ["fused_source"]
 def fused_source(
     rendered: dict[str, RenderedKernel], sizes: dict[str, int], has_disturbance: bool
 ) -> str:
-    """``_rhs_into``, ``_control_into``, ``_guard_at``, ``_stops_at``, kernels inlined.
+    """``_rhs_into``, ``_control_into``, ``_guard_at``, ``_stops_at``, ``_signals_into``.
 
     Parameters
     ----------
@@ -100,8 +101,8 @@ def fused_source(
             ]
         return out
 
-    ref_lines, _ = block("reference", read_as("u"), lambda i: f"r_{i}", "_r")
-    ref_lines += [f"    wk[{i}] = r_{i}" for i in range(nr)]
+    r_lines, _ = block("reference", read_as("u"), lambda i: f"r_{i}", "_r")
+    ref_lines = r_lines + [f"    wk[{i}] = r_{i}" for i in range(nr)]
     # the control is computed even under a hold (then discarded): the branch is then
     # on scalars only, and LLVM shares sin/cos of the state with the plant and controller
     ctrl_lines, _ = block("control", read_as("u"), lambda i: f"u_{i}", "_u")
@@ -171,6 +172,28 @@ def fused_source(
         '    """The stop functions (domain, then user events) at (t, x) into out."""',
         *loads(("stops",)),
         *(stop_lines or ["    pass"]),
+        "",
+        "",
+    ]
+    # the signals at a grid point (templates/signals.py over the separate kernels): one
+    # function to compile instead of six (each numba compilation costs ~50 ms of fixed
+    # work on top of its statements)
+    out_lines, _ = block("output", read_as("u"), lambda i: f"Yk[{i}]", "_y")
+    err_lines, _ = block("error", read_as("u"), lambda i: f"Ek[{i}]", "_e")
+    lyap_lines, lyap = block("lyapunov", read_as("u"), None, "_v")
+    lines += [
+        "@_isjit(SIGNALS_SIG)",
+        "def _signals_into(t, X, p, d, Rk, Yk, Ek, vg):",
+        '    """The signals at one grid point: r(t), y, e, and (V, guard) into vg."""',
+        *loads(("output", "error", "lyapunov", "guard")),
+        *r_lines,
+        *(f"    Rk[{i}] = r_{i}" for i in range(nr)),
+        *out_lines,
+        *err_lines,
+        *lyap_lines,
+        f"    vg[0] = {lyap}",
+        *guard_lines,
+        f"    vg[1] = {value}",
         "",
     ]
     return "\n".join(lines) + "\n"

@@ -106,7 +106,6 @@ def _module_source(
             "\n".join(header),
             "\n\n".join(bodies),
             fused,
-            _engine.text("signals"),
             _engine.bind(
                 "".join(_engine.text(n) for n in ("steps", "batch", "final", "specialized"))
             ),
