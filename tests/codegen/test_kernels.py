@@ -164,7 +164,7 @@ def test_second_process_reuses_module_file_and_numba_cache():
     pycache = k.path.parent / "__pycache__"
     # the design's own functions (compiled for their signatures when the module is
     # imported) and the generic step loop of the scaffold module, each cached by numba
-    for stem in (f"{k.path.stem}._rhs_into", "adaptrack_scaffold_*.scaffold_integrate"):
+    for stem in (f"{k.path.stem}._rhs_into", "adaptrack_scaffold_*._integrate"):
         assert list(pycache.glob(f"{stem}-*.nbi")), f"numba index file of {stem} missing"
         assert list(pycache.glob(f"{stem}-*.nbc")), f"numba data file of {stem} missing"
     tests_dir = str(Path(__file__).resolve().parent.parent)

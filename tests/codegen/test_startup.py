@@ -242,7 +242,7 @@ def test_warmup_compiles_the_step_loop_a_run_uses(monkeypatch, capsys):
     used = setup_run(design, None, ref, 2.0, None, RUN["options"], "numba", folder)
     assert Path(used.kernels.integrate.func.py_func.__globals__["__file__"]) == scaffold
     # numba kept the machine code next to it: a later process loads instead of compiling
-    assert list((folder / "__pycache__").glob(f"{scaffold.stem}.scaffold_integrate-*.nbi"))
+    assert list((folder / "__pycache__").glob(f"{scaffold.stem}._integrate-*.nbi"))
     monkeypatch.setenv("ADAPTRACK_CACHE_DIR", str(folder))
     assert main(["warmup"]) == 0
     out = capsys.readouterr().out.splitlines()

@@ -169,13 +169,21 @@ class _Bind(ast.NodeTransformer):
 def functions(name: str, *names: str) -> str:
     """The top-level functions ``names`` of template ``name``, as source (comments dropped).
 
+    A name may also be that of a top-level assignment (``scaffold_integrate =
+    _compiled(_integrate, INTEGRATE_SIG)``).
+
     Examples
     --------
     >>> functions("steps", "_spacing").splitlines()[:2]
     ['@_ijit', 'def _spacing(t):']
+    >>> functions("generic", "scaffold_integrate").splitlines()
+    ['scaffold_integrate = _compiled(_integrate, INTEGRATE_SIG)']
     """
     tree = ast.parse(text(name))
-    found = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
+    found: dict[str, ast.stmt] = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
+    for n in tree.body:
+        if isinstance(n, ast.Assign) and len(n.targets) == 1 and isinstance(n.targets[0], ast.Name):
+            found[n.targets[0].id] = n
     missing = [n for n in names if n not in found]
     if missing:
         raise KeyError(f"template {name}.py defines no function {', '.join(missing)}")

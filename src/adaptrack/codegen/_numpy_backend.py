@@ -100,6 +100,7 @@ def numpy_kernels(
         "_pjit": _identity,
         "_sjit": _no_signature,
         "_isjit": _no_signature,
+        "_compiled": lambda func, sig: func,
         "HAS_DISTURBANCE": has_disturbance,
         "_DIMS": tuple(dims.tolist()),
         **dict.fromkeys(_SIGNATURE_NAMES),

@@ -43,6 +43,10 @@ def _sjit(sig: Any) -> Any:
 _isjit = _sjit
 
 
+def _compiled(func: Any, sig: Any) -> Any:
+    return func
+
+
 def _unprovided(*args: Any) -> Any:
     raise NotImplementedError("a template placeholder: the generated module defines it")
 

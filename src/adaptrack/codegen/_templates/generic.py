@@ -1,25 +1,16 @@
 """The generic engine's entry points: one compiled loop, the design's functions by pointer."""
 
-from ._provided import EVALUATE_SIG, INTEGRATE_SIG, _sjit
+from ._provided import EVALUATE_SIG, INTEGRATE_SIG, _compiled, _sjit
 from .steps import _evaluate_rows, _integrate
-
 
 # ---- generated module text below ----
 # ---------------------------------------------------------------------------
 # The generic engine: compiled once per machine for the first-class function
 # types of the signatures, shared by every design.
 # ---------------------------------------------------------------------------
-@_sjit(INTEGRATE_SIG)
-def scaffold_integrate(
-    rhs, control, guard, stops, dims, t0, t_final, X0, p, d, t_eval, rtol, atol, max_step,
-    first_step, Ts, u_min, u_max, state_bound, guard_min, max_steps, X_out, U_out, X_last, aux,
-):  # fmt: skip
-    """One closed-loop run from (t0, X0) to t_final (see _integrate)."""
-    return _integrate(
-        rhs, control, guard, stops, dims, t0, t_final, X0, p, d, t_eval, rtol, atol, max_step,
-        first_step, Ts, u_min, u_max, state_bound, guard_min, max_steps, X_out, U_out, X_last,
-        aux,
-    )  # fmt: skip
+# one closed-loop run from (t0, X0) to t_final: _integrate itself, not a function
+# calling it (a wrapper's compilation costs as much as the step loop's: ~2 s)
+scaffold_integrate = _compiled(_integrate, INTEGRATE_SIG)
 
 
 @_sjit(EVALUATE_SIG)

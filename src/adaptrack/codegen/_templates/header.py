@@ -19,6 +19,14 @@ def _sjit(sig):
     return njit(sig, cache=True, fastmath=False, error_model="numpy", nogil=True)
 
 
+def _compiled(dispatcher, sig):
+    """``dispatcher`` (a lazily jitted function) compiled now for ``sig``: an entry point
+    without a wrapper function around it (numba generates the machine code of every
+    function and of all it calls, so each wrapper level redoes the whole step loop)."""
+    dispatcher.compile(sig)
+    return dispatcher
+
+
 def _isjit(sig):
     """As _sjit, without reference counting (functions that allocate nothing)."""
     return njit(sig, cache=True, fastmath=False, error_model="numpy", nogil=True, _nrt=False)  # type: ignore[call-overload]

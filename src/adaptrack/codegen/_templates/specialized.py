@@ -11,22 +11,12 @@ from .batch import _run_batch
 from .final import _run_batch_final
 from .steps import _evaluate_rows, _integrate
 
-
 # ---- generated module text below ----
 # ---------------------------------------------------------------------------
 # The specialized engine: the step loop compiled for this design's functions.
 # ---------------------------------------------------------------------------
-@_jit
-def integrate(
-    t0, t_final, X0, p, d, t_eval, rtol, atol, max_step, first_step, Ts, u_min, u_max,
-    state_bound, guard_min, max_steps, X_out, U_out, X_last, aux,
-):  # fmt: skip
-    """One closed-loop run from (t0, X0) to t_final (see _integrate)."""
-    return _integrate(
-        rhs, control, guard, stops, dims, t0, t_final, X0, p, d, t_eval, rtol, atol, max_step,
-        first_step, Ts, u_min, u_max, state_bound, guard_min, max_steps, X_out, U_out, X_last,
-        aux,
-    )  # fmt: skip
+# one closed-loop run from (t0, X0) to t_final: _integrate itself (as in generic.py)
+integrate = _integrate
 
 
 @_jit
