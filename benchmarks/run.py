@@ -37,6 +37,12 @@ Figures (ratios are measured in this process, against baselines run here):
   - ``warm_start_s``: one more process running that design again (its kernels in
     the cache), until the integrator has taken its first step (a run to t = 1e-3);
   - ``import_s``: ``import adaptrack`` alone (its layers load on first use);
+  - ``numba_floor_s``: what any program built on numba pays before its first compiled
+    call, measured the same way: ``import numba`` and the first call of a one-line
+    function from numba's cache (numba's first call sets up its typing and target
+    registries, which import SciPy's BLAS bindings); ``warm_start_above_numba_s`` is
+    ``warm_start_s`` less that floor (adaptrack's own part: the SymPy model, analysis and
+    design, the kernel-cache lookup, loading its compiled functions and the run);
   - ``*_cpu_s``: the CPU time of the same processes after their imports (on a machine
     shared with other work, the wall times grow with its load and these much less);
 - the compiled floor (``floor.py``: the same closed loop typed by hand in numba,
@@ -53,6 +59,9 @@ Figures (ratios are measured in this process, against baselines run here):
   output grid) over ``floor_dop853_ms``; ``batch_ratio_to_floor`` the floor's batch rate over
   adaptrack's best batch mode on that problem; ``batch_thread_scaling`` that mode's
   rate on all threads over one thread.
+
+The child processes write bytecode (as an installed package has it: the benchmark runs
+``compileall`` on the package first, and clears ``PYTHONDONTWRITEBYTECODE`` for them).
 
 Absolute times drift with machine load; the ratios, measured back to back in one
 process, much less. Needs ``pip install -e '.[bench]'`` (python-control).
@@ -102,9 +111,67 @@ print(json.dumps({{"after_imports_s": t1 - t0, "with_imports_s": time.time() - t
 """
 
 
+# the numba floor's child: numba imported and one cached function called, in a fresh process
+_NUMBA_CHILD = r"""
+import sys, time
+t0 = time.perf_counter()
+import numba
+t1 = time.perf_counter()
+sys.path.insert(0, sys.argv[1])
+import adaptrack_bench_numba_floor as m
+m.one(1.0)
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t0)
+"""
+
+_NUMBA_MODULE = """
+from numba import njit
+
+
+@njit(cache=True)
+def one(x):
+    return x + 1.0
+"""
+
+
+def _child_env(**extra: str) -> dict[str, str]:
+    """The environment of a child process: bytecode written, as on a user's machine."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, **extra}
+
+
+def _compile_bytecode() -> None:
+    """Write the bytecode of adaptrack's modules (what installing the package does)."""
+    import adaptrack
+
+    subprocess.run(
+        [sys.executable, "-m", "compileall", "-q", str(Path(adaptrack.__file__).parent)],
+        check=False,
+        capture_output=True,
+        env=_child_env(),
+    )
+
+
+def _numba_floor() -> tuple[float, float]:
+    """(import numba, import + first cached call) in seconds: the least of three processes."""
+    with tempfile.TemporaryDirectory(prefix="adaptrack-bench-numba-") as folder:
+        Path(folder, "adaptrack_bench_numba_floor.py").write_text(_NUMBA_MODULE)
+        runs = []
+        for _ in range(4):  # the first fills numba's cache
+            out = subprocess.run(
+                [sys.executable, "-c", _NUMBA_CHILD, folder],
+                check=True,
+                capture_output=True,
+                text=True,
+                env=_child_env(),
+            ).stdout.split()
+            runs.append((float(out[0]), float(out[1])))
+    return min(r[0] for r in runs[1:]), min(r[1] for r in runs[1:])
+
+
 def _warmup(cache_dir: str) -> float:
     """Seconds of ``adaptrack warmup`` into ``cache_dir`` (a fresh process)."""
-    env = {**os.environ, "ADAPTRACK_CACHE_DIR": cache_dir}
+    env = _child_env(ADAPTRACK_CACHE_DIR=cache_dir)
     start = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "adaptrack", "warmup"], check=True, capture_output=True, env=env
@@ -118,7 +185,11 @@ def _import_s() -> float:
     runs = [
         float(
             subprocess.run(
-                [sys.executable, "-c", code], check=True, capture_output=True, text=True
+                [sys.executable, "-c", code],
+                check=True,
+                capture_output=True,
+                text=True,
+                env=_child_env(),
             ).stdout
         )
         for _ in range(3)
@@ -128,6 +199,7 @@ def _import_s() -> float:
 
 def startup(log) -> dict:
     """The start-up figures (module docstring), each from fresh processes."""
+    _compile_bytecode()
     with tempfile.TemporaryDirectory(prefix="adaptrack-bench-") as cache:
         empty = _child(cache, T_FINAL, "theorem_3_6_1")  # no warmup: compiles the step loop
     with tempfile.TemporaryDirectory(prefix="adaptrack-bench-") as cache:
@@ -135,8 +207,12 @@ def startup(log) -> dict:
         machine = _child(cache, T_FINAL, "theorem_3_6_1")  # the README's machine, first run
         cold = _child(cache, T_FINAL)  # a new design
         warm = _child(cache, 1e-3)  # that design again
+    numba_import_s, numba_floor_s = _numba_floor()
     figures = dict(
         import_s=_import_s(),
+        numba_import_s=numba_import_s,
+        numba_floor_s=numba_floor_s,
+        warm_start_above_numba_s=warm["after_imports_s"] - numba_floor_s,
         first_run_empty_cache_s=empty["after_imports_s"],
         first_run_empty_cache_with_imports_s=empty["with_imports_s"],
         warmup_s=warmup_s,
@@ -156,7 +232,8 @@ def startup(log) -> dict:
         f"{empty['after_imports_s']:.2f} s; adaptrack warmup {warmup_s:.1f} s, then the first "
         f"run {machine['after_imports_s']:.2f} s; a new design {cold['after_imports_s']:.2f} s "
         f"after imports ({cold['with_imports_s']:.2f} s with them); warm start to the first "
-        f"step {warm['after_imports_s']:.2f} s ({warm['with_imports_s']:.2f} s)"
+        f"step {warm['after_imports_s']:.2f} s ({warm['with_imports_s']:.2f} s); numba's own "
+        f"floor (import, first cached call) {numba_floor_s:.2f} s"
     )
     return figures
 
@@ -169,6 +246,7 @@ def _child(cache_dir: str, t_final: float, variant: str = "theorem_3_4_1") -> di
         check=True,
         capture_output=True,
         text=True,
+        env=_child_env(),
     )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -421,6 +499,7 @@ def main() -> None:
             "first_run_cold_machine_s",
             "first_run_s",
             "warm_start_s",
+            "numba_floor_s",
             "ratio_to_floor",
             "batch_ratio_to_floor",
             "batch_thread_scaling",
