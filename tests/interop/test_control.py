@@ -19,6 +19,9 @@ T_SYM = sp.Symbol("t", real=True)
 # the step control, so the runs agree to rounding amplified over the run
 # (SCIPY_RTOL, relative to the size of each signal)
 RTOL, ATOL = 1e-10, 1e-12
+# python-control integrates with solve_ivp's default RK45; adaptrack's runs use the same
+# method (its default at these tolerances is DOP853)
+SAME_METHOD = "RK45"
 # control.linearize takes forward differences with step h = 1e-6: truncation
 # h |f''| / 2 and rounding eps |f| / h, both below 1e-6 of the largest entry of
 # these Jacobians (|f''| / |f'| is at most O(10) at the equilibria used); a wrong
@@ -68,7 +71,7 @@ def test_exported_closed_loop_simulates_as_adaptrack(case, t_final):
         t_eval=T,
         x0=x0,
         phat0=phat0 or None,
-        options=SimOptions(rtol=RTOL, atol=ATOL),
+        options=SimOptions(rtol=RTOL, atol=ATOL, method=SAME_METHOD),
     )
     assert run.status.name == "OK"
     n = len(x0)
@@ -232,7 +235,7 @@ def test_gains_and_true_parameters_are_python_control_params():
         phat0=phat0,
         p={"p": 1.5},
         gains={"k_1": -80.0},
-        options=SimOptions(rtol=RTOL, atol=ATOL),
+        options=SimOptions(rtol=RTOL, atol=ATOL, method=SAME_METHOD),
     )
     scale = np.max(np.abs(run.x), axis=0)
     np.testing.assert_array_less(np.abs(resp.outputs[:2].T - run.x) / scale, SCIPY_RTOL)
