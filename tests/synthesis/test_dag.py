@@ -11,12 +11,8 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adaptrack.codegen._printer import (
-    KernelSpec,
-    _NumbaPrinter,
-    _shared_node_count,
-    lower_kernel,
-)
+from adaptrack.codegen._cse import dag_ordering
+from adaptrack.codegen._printer import KernelSpec, _NumbaPrinter, lower_kernel
 from adaptrack.synthesis._adaptation import spd_solve, symmetric
 from adaptrack.synthesis._dag import free_symbols_shared, replace_shared
 
@@ -51,16 +47,18 @@ def test_an_ldl_solve_keeps_its_sharing():
     assert free_symbols_shared(w) == set().union(*(e.free_symbols for e in w))
 
 
-def test_memoized_node_count_keeps_the_cse_of_sympy():
+def test_dag_ordering_keeps_the_cse_of_sympy():
     exprs = list(_ldl_dag(4))
     plain = sp.cse(exprs, symbols=sp.numbered_symbols("_s"), order="canonical")
-    with _shared_node_count():
+    with dag_ordering():
         shared = sp.cse(exprs, symbols=sp.numbered_symbols("_s"), order="canonical")
     assert sp.srepr(shared) == sp.srepr(plain)
-    # and SymPy's own function is back afterwards
+    # and SymPy's own functions are back afterwards
     import sympy.core.sorting as sorting
+    from sympy.simplify import cse_main
 
     assert sorting._node_count.__module__ == "sympy.core.sorting"
+    assert cse_main.ordered is sorting.ordered
 
 
 def test_lower_kernel_of_an_ldl_solve_is_unchanged():

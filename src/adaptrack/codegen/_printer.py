@@ -2,8 +2,9 @@
 
 Every kernel is one Python function over flat float64 arrays. Its body is:
 unpack the array entries the expressions use into locals, the common
-subexpressions of ``sympy.cse(..., optimizations="basic")`` one per line, then
-one assignment per output entry. The math is printed by SymPy's
+subexpressions of ``sympy.cse(..., order="canonical")`` (computed at the cost of
+the expression DAG, :mod:`._cse`) one per line, then one assignment per output
+entry. The math is printed by SymPy's
 ``PythonCodePrinter`` (``math.sin``, ternary ``a if c else b`` for Piecewise,
 both supported by numba in nopython mode) with one change: floats are printed
 with ``repr`` so that every constant round-trips exactly (SymPy prints 15
@@ -12,19 +13,17 @@ significant digits, which loses the last bits of a double).
 
 from __future__ import annotations
 
-import contextlib
 import re
-import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import sympy as sp
-import sympy.core.sorting as _sorting
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 from .._errors import AdaptrackError
+from ._cse import canonical_cse
 
 __all__ = [
     "CodegenError",
@@ -147,40 +146,6 @@ class RenderedKernel:
         return lines, None
 
 
-_NODE_COUNT_LOCK = threading.Lock()
-
-
-@contextlib.contextmanager
-def _shared_node_count() -> Iterator[None]:
-    """Let SymPy's ``ordered`` count each shared subexpression's nodes once.
-
-    ``cse(order="canonical")`` sorts the arguments of every sum and product it rebuilds
-    with ``sympy.core.sorting.ordered``, whose first key is the node count of the
-    printed tree (``_node_count``, a tree walk: exponential on the DAGs of an LDL^T
-    solve; 110 s of the 2-link flexible arm's controller_rhs kernel). For the length of
-    one ``cse`` call the walk is replaced by the same count memoized per node: the same
-    numbers, summed in the same order, hence the same ordering and the same generated
-    code. The lock keeps concurrent compilations from restoring each other's function.
-    """
-    with _NODE_COUNT_LOCK:
-        original = _sorting._node_count
-        memo: dict[int, tuple[sp.Basic, float]] = {}
-
-        def count(e: sp.Basic) -> float:
-            hit = memo.get(id(e))
-            if hit is not None:
-                return hit[1]
-            value = 0.5 if e.is_Float else 1 + sum(map(count, e.args))
-            memo[id(e)] = (e, value)  # holds e: its id stays unique during the call
-            return value
-
-        _sorting._node_count = count
-        try:
-            yield
-        finally:
-            _sorting._node_count = original
-
-
 def lower_kernel(spec: KernelSpec) -> RenderedKernel:
     """CSE and print one kernel (see :class:`RenderedKernel`).
 
@@ -204,8 +169,7 @@ def lower_kernel(spec: KernelSpec) -> RenderedKernel:
 
     memo: dict[int, tuple[sp.Basic, sp.Basic]] = {}
     exprs = [replace_shared(sp.sympify(e), replace, memo) for e in spec.exprs]
-    with _shared_node_count():
-        temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_s"), order="canonical")
+    temps, reduced = canonical_cse(exprs, "_s")
     used = free_symbols_shared([*(e for _, e in temps), *reduced])
     printer = _NumbaPrinter()
 
