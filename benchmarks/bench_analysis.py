@@ -19,7 +19,7 @@ import json
 import time
 
 import adaptrack
-from adaptrack.geometry import _lie, _numeric, _polynomial
+from adaptrack.geometry import _derivative, _lie, _numeric, _polynomial
 from adaptrack.model import load_model, parse_model
 
 ARMS = {"flexible_arm_1link": "ex6_3_1", "flexible_arm_2link": "flexible_arm_2link"}
@@ -45,6 +45,7 @@ def _forget() -> None:
     _polynomial._ELEMENTS.clear()
     _polynomial._RINGS.clear()
     _lie._field_jacobian.cache_clear()
+    _derivative._KNOWN.clear()
     _numeric._compiled.cache_clear()
 
 

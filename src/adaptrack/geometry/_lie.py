@@ -7,6 +7,8 @@ keeps every step linear in the size of the expressions (simplify on robot
 models costs minutes and is never needed for a correct answer). A large
 expression (more than ``LARGE_OPS`` operations) is differentiated in a
 polynomial ring instead (``_polynomial.py``), which collects terms as it goes.
+Tree derivatives are taken by ``_derivative.derivative``: the expressions of
+``sp.diff``, without its per-node bookkeeping.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
+from ._derivative import derivative, gradient_entries
 from ._polynomial import is_large, polynomial_dual_product
 
 __all__ = ["ad", "dual_product", "gradient", "lie_bracket", "lie_derivative", "lie_derivatives"]
@@ -50,7 +53,7 @@ def gradient(h: sp.Expr, x: Sequence[sp.Symbol]) -> sp.ImmutableMatrix:
     >>> gradient(x1 * sp.sin(x2), (x1, x2))
     Matrix([[sin(x2), x1*cos(x2)]])
     """
-    return sp.ImmutableMatrix([[sp.diff(h, xi) for xi in x]])
+    return sp.ImmutableMatrix([gradient_entries(h, x)])
 
 
 def dual_product(h: sp.Expr, f: sp.MatrixBase, x: Sequence[sp.Symbol]) -> sp.Expr:
@@ -84,7 +87,7 @@ def dual_product(h: sp.Expr, f: sp.MatrixBase, x: Sequence[sp.Symbol]) -> sp.Exp
         collected = polynomial_dual_product(h, list(f), x)
         if collected is not None:
             return collected
-    return sp.Add(*[sp.diff(h, xi) * fi for xi, fi in zip(x, f, strict=True) if fi != 0])
+    return sp.Add(*[derivative(h, xi) * fi for xi, fi in zip(x, f, strict=True) if fi != 0])
 
 
 def lie_derivative(
@@ -189,8 +192,9 @@ def lie_bracket(f: sp.MatrixBase, g: sp.MatrixBase, x: Sequence[sp.Symbol]) -> s
 @functools.lru_cache(maxsize=64)
 def _field_jacobian(v: sp.ImmutableMatrix, x: tuple[sp.Symbol, ...]) -> sp.ImmutableMatrix:
     """``dv/dx``, remembered: the drift f enters every bracket ``[f, ad_f^k g]`` of a
-    linearizability test and of the structure checks."""
-    return v.jacobian(sp.ImmutableMatrix(list(x))).as_immutable()
+    linearizability test and of the structure checks (the entries of ``v.jacobian``)."""
+    rows = [gradient_entries(vi, x) for vi in v]
+    return sp.ImmutableMatrix(v.rows, len(x), [e for row in rows for e in row])
 
 
 def ad(

@@ -31,6 +31,8 @@ import sympy as sp
 from sympy.polys.polyerrors import CoercionFailed, PolynomialError
 from sympy.polys.rings import PolyRing
 
+from ._derivative import gradient_entries
+
 __all__ = ["LARGE_OPS", "is_large", "jacobian", "polynomial_dual_product", "rename"]
 
 #: ``dual_product`` switches to the ring for expressions with more operations than
@@ -317,7 +319,7 @@ def _jacobian(rows: tuple[sp.Expr, ...], x: tuple[sp.Symbol, ...]) -> sp.Immutab
     out = []
     for e in rows:
         grad = _gradient(e, x) if is_large(e) else None
-        out.append(grad if grad is not None else [sp.diff(e, xi) for xi in x])
+        out.append(grad if grad is not None else gradient_entries(e, x))
     return sp.ImmutableMatrix(out) if out else sp.ImmutableMatrix.zeros(0, len(x))
 
 
