@@ -327,8 +327,10 @@ def rename(e: sp.Expr, names: Mapping[sp.Symbol, sp.Symbol]) -> sp.Expr:
     """``e`` with symbols replaced by other symbols (``p -> p_hat``).
 
     An expression built in a ring is rebuilt from its element with the new names
-    (no pass over a long sum); others are substituted. Both give SymPy's canonical
-    form of the renamed expression.
+    (no pass over a long sum); others are rebuilt with the symbols replaced
+    (``xreplace``: for symbols by symbols it builds what ``subs`` builds, without
+    ``subs``'s pattern tests at every node, which cost seconds on the trees of the
+    robot models). Both give SymPy's canonical form of the renamed expression.
 
     Parameters
     ----------
@@ -355,4 +357,6 @@ def rename(e: sp.Expr, names: Mapping[sp.Symbol, sp.Symbol]) -> sp.Expr:
         if all(old in ring.gen and not any(old in a.free_symbols for a in ring.to_dummy)
                for old in names):  # fmt: skip
             return canonical_expr(known[1], [names.get(m, m) for m in ring.meaning])
+    if all(isinstance(k, sp.Symbol) and isinstance(v, sp.Symbol) for k, v in names.items()):
+        return e.xreplace(dict(names))
     return e.subs(names)
