@@ -30,6 +30,7 @@ form and the transformation), which ``sp.diff`` found in SymPy's own cache.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import sympy as sp
@@ -40,6 +41,7 @@ __all__ = ["derivative", "gradient_entries"]
 #: ``(e, s) -> d e / d s`` of earlier calls (cleared when it holds _MAX_KNOWN).
 _KNOWN: dict[tuple[sp.Expr, sp.Symbol], sp.Expr] = {}
 _MAX_KNOWN = 4096
+_RULES = (sp.Add, sp.Mul, sp.Pow)
 _NOT_FINITE = (sp.S.Infinity, sp.S.NegativeInfinity, sp.S.ComplexInfinity, sp.S.NaN)
 
 
@@ -71,12 +73,24 @@ def derivative(e: sp.Expr, s: sp.Symbol) -> sp.Expr:
     if not isinstance(s, sp.Symbol) or _unusual(e):
         return sp.diff(e, s)
     memo: dict[sp.Expr, sp.Expr] = {}
+    seen: dict[sp.Expr, bool] = {}
+
+    def has_s(node: sp.Expr) -> bool:
+        # ``s in node.free_symbols`` without rebuilding the set at every node
+        found = seen.get(node)
+        if found is None:
+            if type(node) in _RULES:
+                found = any(has_s(a) for a in node.args)
+            else:
+                found = s in node.free_symbols
+            seen[node] = found
+        return found
 
     def d(node: sp.Expr) -> sp.Expr:
         known = memo.get(node)
         if known is not None:
             return known
-        if s not in node.free_symbols:
+        if not has_s(node):
             out = sp.S.Zero
         elif type(node) is sp.Add:
             out = sp.Add(*[d(a) for a in node.args])
@@ -119,6 +133,7 @@ def gradient_entries(e: sp.Expr, x: Sequence[sp.Symbol]) -> list[sp.Expr]:
     return [derivative(e, xi) for xi in x]
 
 
+@functools.lru_cache(maxsize=1024)
 def _unusual(e: sp.Expr) -> bool:
     """Trees where ``Derivative`` does more than the rules above: unevaluated
     derivatives or undefined functions inside (they are made canonical), and
