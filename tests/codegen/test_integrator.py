@@ -41,7 +41,7 @@ def test_scalar_adaptive_loop_matches_scipy_rk45(rtol, atol):
         t_eval=t_eval,
         x0=[1.0],
         phat0=[-0.5],
-        options=SimOptions(rtol=rtol, atol=atol, method="RK45"),  # auto: DOP853 at 1e-9
+        options=SimOptions(rtol=rtol, atol=atol, method="RK45"),  # SciPy's steps
         cache_dir=cache_dir(),
     )
     rhs = scalar_adaptive_rhs(p=1.5, k=1.0, g=2.0)

@@ -232,10 +232,7 @@ def test_warmup_compiles_the_step_loop_a_run_uses(monkeypatch, capsys):
     from adaptrack.codegen import warmup
 
     folder = Path(cache_dir())
-    scaffold, scaffold_d8 = warmup(folder)  # RK45 and DOP853 (auto at rtol <= 1e-7)
-    assert scaffold.stem.startswith("adaptrack_scaffold_") and scaffold_d8.stem.startswith(
-        "adaptrack_scaffold_d8_"
-    )
+    (scaffold,) = warmup(folder)
     design, ref = scalar_adaptive()
     _fresh_memo(monkeypatch)
     run = simulate(design, reference=ref, cache_dir=folder, **RUN)
@@ -249,7 +246,7 @@ def test_warmup_compiles_the_step_loop_a_run_uses(monkeypatch, capsys):
     monkeypatch.setenv("ADAPTRACK_CACHE_DIR", str(folder))
     assert main(["warmup"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[:2] == [f"ready: {scaffold}", f"ready: {scaffold_d8}"]
+    assert out[0] == f"ready: {scaffold}"
     assert out[-1].startswith(f"kernel cache {folder} ready in ")
 
 

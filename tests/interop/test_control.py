@@ -19,8 +19,8 @@ T_SYM = sp.Symbol("t", real=True)
 # the step control, so the runs agree to rounding amplified over the run
 # (SCIPY_RTOL, relative to the size of each signal)
 RTOL, ATOL = 1e-10, 1e-12
-# python-control integrates with solve_ivp's default RK45; adaptrack's runs use the same
-# method (its default at these tolerances is DOP853)
+# python-control integrates with solve_ivp's default RK45; adaptrack's runs name the same
+# method (not "auto", which may change)
 SAME_METHOD = "RK45"
 # control.linearize takes forward differences with step h = 1e-6: truncation
 # h |f''| / 2 and rounding eps |f| / h, both below 1e-6 of the largest entry of

@@ -10,7 +10,7 @@ Commands
 ``reproduce``          run every bundled scenario: one HTML report, claims.json, plants.md
 ``sweep SCENARIO``     run or resume a scenario's ``[sweep]`` into ``--out/<name>/`` (Parquet)
 ``export SCENARIO``    write a scenario's controller as C99 or Python code (``--lang``, ``--out``)
-``warmup``             compile the shared step loops into the kernel cache (once, after install)
+``warmup``             compile the shared step loop into the kernel cache (once, after install)
 
 Progress (one line per simulated run) goes to stderr, results to stdout; when
 stderr is a terminal a progress bar (tqdm) also shows the runs done, their rate and
@@ -105,10 +105,10 @@ def _parser() -> argparse.ArgumentParser:
     add_robustness_parser(sub)
     add_sweep_parser(sub)
     _export.add_parser(sub)
-    w = sub.add_parser(
-        "warmup", help="compile the shared RK45 and DOP853 step loops (once per machine, ~20 s)"
+    w = sub.add_parser("warmup", help="compile the shared step loop (once per machine, ~10 s)")
+    w.add_argument(
+        "--all", action="store_true", help="also DOP853 and the parallel batches (minutes)"
     )
-    w.add_argument("--all", action="store_true", help="also the parallel batches (minutes)")
     w.add_argument(
         "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks on errors"
     )

@@ -239,9 +239,8 @@ def warmup(cache_dir: str | Path | None = None, *, everything: bool = False) -> 
     """Compile the design-independent step loops into the kernel cache; return their files.
 
     A run's step loop (the generic engine, shared by every design) is compiled once
-    per machine, ~8 s per method; this does it ahead of the first run (``adaptrack
-    warmup``, after installing). Modules already compiled are loaded, not compiled
-    again.
+    per machine, ~8 s; this does it ahead of the first run (``adaptrack warmup``,
+    after installing). Modules already compiled are loaded, not compiled again.
 
     Parameters
     ----------
@@ -249,10 +248,10 @@ def warmup(cache_dir: str | Path | None = None, *, everything: bool = False) -> 
         The kernel cache folder; default ``$ADAPTRACK_CACHE_DIR`` or
         ``~/.cache/adaptrack/kernels``.
     everything
-        Also the four parallel batches (grid and final output, RK45 and DOP853),
-        which only ``simulate_batch`` uses (a minute or more); default what
-        ``simulate`` needs: the RK45 and the DOP853 step loops (``method="auto"``
-        takes DOP853 at rtol <= 1e-7) and the output evaluation.
+        Also the DOP853 step loop and the four parallel batches (grid and final
+        output, RK45 and DOP853), which only ``method="DOP853"`` runs and
+        ``simulate_batch`` use (a minute or more); default only what a default
+        ``simulate`` needs (RK45: the step loop and the output evaluation).
 
     Returns
     -------
@@ -271,15 +270,16 @@ def warmup(cache_dir: str | Path | None = None, *, everything: bool = False) -> 
     >>> from adaptrack.codegen import warmup
     >>> files = warmup()  # the default kernel cache: what ``adaptrack warmup`` fills
     >>> [(f.suffix, f.exists()) for f in files]
-    [('.py', True), ('.py', True)]
+    [('.py', True)]
     """
     try:
         import numba  # noqa: F401
     except ImportError as exc:  # pragma: no cover - numba is installed where we test
         raise CodegenError("warmup needs the numba package (pip install numba)") from exc
     directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    modules = [_scaffold_module(directory), _scaffold_d8_module(directory)]
+    modules = [_scaffold_module(directory)]
     if everything:
+        modules.append(_scaffold_d8_module(directory))
         for method in _engine.METHODS:
             for final in (False, True):
                 entry = _batch_entry(directory, method, final)

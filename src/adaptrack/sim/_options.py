@@ -20,12 +20,6 @@ _EPS = np.finfo(float).eps
 #: the values of ``SimOptions.method``: automatic, the compiled explicit methods
 #: (``adaptrack.codegen``), the implicit methods (SciPy, ``_stiff.py``)
 METHODS = ("auto", *_METHODS, "Radau", "BDF")
-#: ``method="auto"`` integrates with DOP853 at ``rtol`` at or below this (runs without
-#: stop events), else RK45: on the 22-state loop of Ex 6.3.1 DOP853 takes 0.55x RK45's
-#: evaluations at rtol 1e-8 and runs 1.9x faster, at 1e-6 0.75x and 1.1x. A run stops at
-#: the end of the step that crosses an event, so DOP853's longer steps would report
-#: coarser event times (``docs/design-decisions.md``, section 13)
-AUTO_DOP853_RTOL = 1e-7
 #: what a run returns (``SimOptions.output``): its Trajectory on the grid, or its final
 #: state and in-loop metrics (a ``RunSummary``)
 OUTPUTS = ("grid", "final")
@@ -162,11 +156,9 @@ class SimOptions:
         plant (and the Lyapunov function's true p) use p(t); the run's ``p`` still gives
         the parameters that do not drift.
     method
-        The integration method: ``"auto"`` (default: the compiled ``"DOP853"`` at
-        ``rtol`` <= ``AUTO_DOP853_RTOL`` = 1e-7 when the run has no ``events``, else
-        ``"RK45"``; ``"Radau"`` for a
-        full-order loop whose mu is below ``STIFF_MU`` = 1e-5, ``docs/robustness.md``);
-        ``"RK45"`` (Dormand-Prince 5(4),
+        The integration method: ``"auto"`` (default: the compiled ``"RK45"``, or
+        ``"Radau"`` for a full-order loop whose mu is below ``STIFF_MU`` = 1e-5,
+        ``docs/robustness.md``); ``"RK45"`` (Dormand-Prince 5(4),
         ``scipy.integrate.RK45``'s step control and quartic dense output) or
         ``"DOP853"`` (Dormand-Prince 8(5,3), ``scipy.integrate.DOP853``'s step control
         and 7th-order dense output: fewer steps at tight tolerances), both compiled in
@@ -214,25 +206,9 @@ class SimOptions:
     @property
     def explicit_method(self) -> str:
         """The compiled method of the explicit engines for this run: ``method`` when it
-        is one of theirs, else (``"auto"``) DOP853 at ``rtol <= AUTO_DOP853_RTOL`` for
-        a run without stop events and RK45 otherwise (a run stops at the end of the step
-        that crosses an event: RK45's shorter steps place the stop closer to the
-        crossing). The implicit paths use the compiled kernels only to evaluate
-        signals, which do not depend on the method.
-
-        Examples
-        --------
-        >>> SimOptions().explicit_method, SimOptions(rtol=1e-8).explicit_method
-        ('RK45', 'DOP853')
-        >>> SimOptions(rtol=1e-8, method="RK45").explicit_method
-        'RK45'
-        >>> far = StopEvent(name="far", expression=2 - sp.Symbol("x1", real=True))
-        >>> SimOptions(rtol=1e-8, events=(far,)).explicit_method
-        'RK45'
-        """
-        if self.method in _METHODS:
-            return self.method
-        return "DOP853" if self.rtol <= AUTO_DOP853_RTOL and not self.events else "RK45"
+        is one of theirs, else RK45 (``"auto"``; the implicit paths use the compiled
+        kernels only to evaluate signals, which do not depend on the method)."""
+        return self.method if self.method in _METHODS else "RK45"
 
     def __post_init__(self) -> None:
         problems: list[str] = []
