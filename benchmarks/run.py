@@ -407,12 +407,15 @@ def _floor_figures(plant, repeats: int, batch: int, log) -> dict:
             figures[f"floor_problem{suffix}_nfev"] = run.nfev
             if best_ms is None or seconds * 1e3 < best_ms:
                 best_ms, traj = seconds * 1e3, run
+    best_method = traj.settings["method"].split()[0]
     z_floor, nfev_floor, _, _ = floor.run("rk45")
+    # the best run against the floor of its own method (the methods differ by ~1e-4 here)
+    z_same = z_floor if best_method == "RK45" else floor.run("dop853")[0]
     figures.update(
-        floor_problem_best_method=traj.settings["method"].split()[0],
+        floor_problem_best_method=best_method,
         floor_rk45_nfev=nfev_floor,
         ratio_to_floor=best_ms / figures["floor_dop853_ms"],
-        max_abs_x_difference_vs_floor_rk45=float(np.abs(traj.x[-1] - z_floor[:4]).max()),
+        max_abs_x_difference_vs_floor_same_method=float(np.abs(traj.x[-1] - z_same[:4]).max()),
     )
     phat0s = floor.random_phat0s(batch)
     options = SimOptions(rtol=RTOL, atol=ATOL)
