@@ -106,7 +106,11 @@ def lower(
     prefix = "cse"
     while any(n.startswith(prefix) for n in taken):
         prefix = "_" + prefix
-    temps, reduced = sp.cse(replaced, symbols=sp.numbered_symbols(prefix), order="canonical")
+    # the kernel printer's CSE: sympy.cse(order="canonical")'s output, without hashing
+    # the sort keys of deep DAGs (imported here: codegen's package is not needed before)
+    from ..codegen._cse import canonical_cse
+
+    temps, reduced = canonical_cse(replaced, prefix)
     used: set[sp.Symbol] = set()
     for _, e in temps:
         used |= e.free_symbols
